@@ -120,6 +120,8 @@ class Drive:
         self._torque: list[tuple[int, int, np.ndarray]] = []  # (t0 ns, dt ns, samples N m)
         self._contact = {"far": False, "home": False}
         self._onto = np.empty(0, dtype=np.int64)  # _check_stops' scratch
+        self._dt_s = dt_ns * 1e-9  # the sub-step (s) and the spool's rate (1/s), for the kernel
+        self._rate = 1.0 / cfg.valve.travel_s
         self.p_set = cfg.ambient_pa + self._checked(pressure_pa_g)
         self.spool = self.target = SPOOL[hold]
         self.y = self._rest_state(hold)
@@ -162,9 +164,13 @@ class Drive:
         rows = np.empty((n, k.N_TRACE))
         times = self.t_ns + step_offsets(n, self.dt_ns)
         t_ext = self._external(times)
-        dt = self.dt_ns * 1e-9
-        rate = 1.0 / self.cfg.valve.travel_s
+        dt, rate = self._dt_s, self._rate
         i = 0
+        if n and not self._events:  # no spool move due: the whole chunk in one call
+            self.spool = k.advance(self.y, self.p, dt, self.spool, self.target, rate, t_ext,
+                                   self.p_set, rows)
+            self.t_ns += n * self.dt_ns
+            i = n
         while True:
             while self._events and self._events[0][0] <= self.t_ns:
                 self.target = self._events.pop(0)[1]
@@ -197,13 +203,13 @@ class Drive:
         return out
 
     def _check_stops(self, chunk: DriveChunk) -> None:
-        x = chunk.col(k.C_X)
-        if x.shape[0] == 0:
+        n = chunk.rows.shape[0]
+        if n == 0:
             return
-        if self._onto.shape[0] < 2 * x.shape[0]:
-            self._onto = np.empty(2 * x.shape[0], dtype=np.int64)
+        if self._onto.shape[0] < 2 * n:
+            self._onto = np.empty(2 * n, dtype=np.int64)
         onto = self._onto  # written by the kernel
-        n_far, n_home, far, home = k.stop_arrivals(x, self.cfg.cylinder.stroke_m,
+        n_far, n_home, far, home = k.stop_arrivals(chunk.rows, self.cfg.cylinder.stroke_m,
                                                    self._contact["far"], self._contact["home"],
                                                    onto)
         self._contact["far"], self._contact["home"] = far, home

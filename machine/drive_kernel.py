@@ -14,8 +14,9 @@ Parameters p: see the P_* indices, filled by machine.drive.
 error_model="numpy": IEEE division without numba's check of every divisor for zero
 (the check that raises ZeroDivisionError); in these kernels it cost a quarter of the time.
 A run that does not divide by zero computes the same numbers either way. inline="always"
-on the helpers: numba puts them into the RK4 loop before compiling it, the same
-operations in the same order at a third less time than calling them.
+on the helpers: numba puts them into their callers before compiling, the same operations
+in the same order at a quarter less time than calling them. deriv itself stays a call:
+inlined five times a step it made the first compile 45 s instead of 5 s for 5 % more.
 """
 
 from __future__ import annotations
@@ -119,7 +120,7 @@ def _port(c: float, b: float, bl: float, p_src: float, t_src: float, pc: float, 
     return m, h
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")  # five calls a step: not inlined (see above)
 def deriv(y: np.ndarray, p: np.ndarray, spool: float, t_ext: float, p_set: float,
           dy: np.ndarray) -> None:
     """Time derivative of the state y into dy[:N_STATE]; dy[N_STATE:] (D_*): what the
@@ -246,9 +247,9 @@ def _record(y: np.ndarray, p: np.ndarray, s: float, te: float, p_set: float,
 
 
 @njit(cache=True, error_model="numpy")
-def stop_arrivals(x: np.ndarray, stroke: float, far: bool, home: bool,
+def stop_arrivals(trace: np.ndarray, stroke: float, far: bool, home: bool,
                   out: np.ndarray) -> tuple[int, int, bool, bool]:
-    """Sub-steps at which the rack comes onto a stop, from its trace x (n,) (m).
+    """Sub-steps at which the rack comes onto a stop, from the trace's C_X column (m).
 
     far/home: whether the rack touched the far stop (x > stroke) or the home stop (x < 0)
     before the first sub-step. Writes the far arrivals' indices to out[:n_far], then the
@@ -256,15 +257,15 @@ def stop_arrivals(x: np.ndarray, stroke: float, far: bool, home: bool,
     after the last sub-step.
     """
     n_far = 0
-    for i in range(x.shape[0]):
-        touching = x[i] > stroke
+    for i in range(trace.shape[0]):
+        touching = trace[i, C_X] > stroke
         if touching and not far:
             out[n_far] = i
             n_far += 1
         far = touching
     n_home = 0
-    for i in range(x.shape[0]):
-        touching = x[i] < 0.0
+    for i in range(trace.shape[0]):
+        touching = trace[i, C_X] < 0.0
         if touching and not home:
             out[n_far + n_home] = i
             n_home += 1

@@ -46,15 +46,16 @@ class Contact:
 
 def find_contact(plant: Plant, chunk: PlantChunk, impact_rad: float) -> Contact | None:
     """The first ball-bat contact inside this chunk of the plant's motion, if any."""
-    live = [f for f in plant.flights if f.kind == "pitch" and math.isinf(f.until_ns)]
-    if not live or chunk.drive.t_ns.size == 0:
+    # the newest pitched ball the bat has not met yet (most steps there is none)
+    flight = next((f for f in reversed(plant.flights)
+                   if f.kind == "pitch" and math.isinf(f.until_ns)), None)
+    if flight is None or chunk.drive.t_ns.size == 0:
         return None
     t = chunk.drive.t_ns.astype(float)
     phi = chunk.drive.col(k.C_TH) - impact_rad
     near = np.abs(phi) < NEAR_RAD
     if not near.any():
         return None
-    flight = live[-1]
     tr = flight.trajectory
     tt = t[near]
     inside = (tt >= tr.t0_ns) & (tt <= tr.end_ns)

@@ -25,6 +25,7 @@ import can
 from can.typechecking import CanFilters
 
 _channels: dict[Any, list[LockstepBus]] = {}  # the receiving buses on each channel
+_changes = [0]  # counts joins, leaves and filter changes: senders recompute their targets
 
 
 class LockstepBus(can.BusABC):
@@ -41,26 +42,37 @@ class LockstepBus(can.BusABC):
         self._queue: deque[can.Message] = deque()
         self._accept_ids: frozenset[int] | None = None  # exact 11-bit filters, as a set
         self._open = True
+        self._targets: list[tuple[Any, Any]] = []  # (queue append, acceptance) per receiver
+        self._targets_at = -1  # _changes when _targets was made
         peers = _channels.setdefault(channel, [])
         if receive:
             peers.append(self)
+        _changes[0] += 1
         super().__init__(channel=channel, can_filters=kwargs.get("can_filters"))  # type: ignore[arg-type]
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         """Deliver msg to every other receiving bus on the channel (the same object, no copy)."""
         if not self._open:
             raise can.CanOperationError("lockstep bus is shut down")
-        for bus in _channels.get(self._channel, ()):
-            if bus is self and not self._own:
-                continue
-            if bus._filters is not None:
-                ids = bus._accept_ids
-                if ids is not None:
-                    if msg.is_extended_id or msg.arbitration_id not in ids:
-                        continue
-                elif not bus._matches_filters(msg):
-                    continue
-            bus._queue.append(msg)
+        if self._targets_at != _changes[0]:
+            self._targets = [(bus._queue.append, bus._acceptance())
+                             for bus in _channels.get(self._channel, ())
+                             if bus is not self or self._own]
+            self._targets_at = _changes[0]
+        for append, accept in self._targets:
+            if accept is None:
+                append(msg)
+            elif type(accept) is frozenset:
+                if not msg.is_extended_id and msg.arbitration_id in accept:
+                    append(msg)
+            elif accept(msg):
+                append(msg)
+
+    def _acceptance(self) -> Any:
+        """None (every frame), the set of 11-bit ids its filters pass, or python-can's test."""
+        if self._filters is None:
+            return None
+        return self._accept_ids if self._accept_ids is not None else self._matches_filters
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         """The next frame received, or None (BusABC.recv, without its timing for the cases
@@ -77,6 +89,7 @@ class LockstepBus(can.BusABC):
         return None, True
 
     def _apply_filters(self, filters: CanFilters | None) -> None:
+        _changes[0] += 1
         self._accept_ids = None  # no filters, or some python-can must match itself
         ids = set()
         for f in filters or ():
@@ -98,6 +111,7 @@ class LockstepBus(can.BusABC):
             peers = _channels.get(self._channel, [])
             if self in peers:
                 peers.remove(self)
+                _changes[0] += 1
             if not peers:
                 _channels.pop(self._channel, None)
         super().shutdown()

@@ -89,10 +89,20 @@ def decode_rows(definition: Message, payloads: list[bytes]) -> list[tuple[Any, .
             rows.append(tuple(v if d is None or not isinstance(v, float) or not math.isfinite(v)
                               else round(v, d) for v, d in zip(values, places, strict=True)))
         return rows
-    ok = [len(d) >= definition.length for d in payloads]
-    packed = b"".join(d[:8].ljust(8, b"\0") for d, good in zip(payloads, ok, strict=True)
-                      if good)
-    word = np.frombuffer(packed, dtype="<u8")
+    length = definition.length
+    joined = b"".join(payloads)
+    if length and len(joined) == length * len(payloads) and all(
+            len(d) == length for d in payloads):
+        # every payload exactly the frame's length (the usual case): the words in one go
+        ok = None
+        word_bytes = np.zeros((len(payloads), 8), dtype=np.uint8)
+        word_bytes[:, :length] = np.frombuffer(joined, dtype=np.uint8).reshape(-1, length)
+        word = word_bytes.view("<u8").ravel()
+    else:
+        ok = [len(d) >= length for d in payloads]
+        packed = b"".join(d[:8].ljust(8, b"\0") for d, good in zip(payloads, ok, strict=True)
+                          if good)
+        word = np.frombuffer(packed, dtype="<u8")
     columns = []
     for s in definition.signals:
         raw = (word >> np.uint64(s.start)) & np.uint64((1 << s.length) - 1)
@@ -105,6 +115,8 @@ def decode_rows(definition: Message, payloads: list[bytes]) -> list[tuple[Any, .
         else:
             value = np.round(value.astype(np.float64) * s.scale + s.offset, decimals(s))
         columns.append(value.tolist())
+    if ok is None:
+        return list(zip(*columns, strict=True))
     decoded = iter(zip(*columns, strict=True))
     return [next(decoded) if good else None for good in ok]
 

@@ -193,7 +193,7 @@ class SessionLog:
             entry = self._frame_type(key)
         enc, decodes = entry
         data = msg.data
-        self._add(self._frames_cid, t_ns, enc.raw(t_ns, data), self._seq)
+        self._add(self._frames_cid, t_ns, enc.raw(t_ns, data), self._seq)  # ~3600 a second
         self._seq = (self._seq + 1) & 0xFFFFFFFF
         self.last_t_ns = t_ns
         if decodes:

@@ -74,7 +74,8 @@ class MessageSink:
                               stats.message_end_time)
         buf = cb.record_writer._buffer
         pos = buf.tell()
-        buf.write(_MESSAGE.pack(5, 22 + len(data), channel_id, sequence, t_ns, t_ns) + data)
+        size = len(data)
+        buf.write(_MESSAGE.pack(5, 22 + size, channel_id, sequence, t_ns, t_ns) + data)
         index = cb.message_indices.get(channel_id)
         if index is None:
             index = cb.message_indices[channel_id] = _Index(channel_id, [])
@@ -90,51 +91,62 @@ class MessageSink:
             stats.message_end_time = t_ns
         stats.channel_message_counts[channel_id] += 1
         stats.message_count += 1
-        if pos + 31 + len(data) > self._size:
+        if pos + 31 + size > self._size:
             with sigint_deferred():  # a chunk is written whole or not at all
                 self._finalize()
 
     def add_many(self, channel_id: int, messages: list[tuple[int, bytes]]) -> None:
-        """add(channel_id, t_ns, data, 0) for each (t_ns, data) in order, the same bytes and
-        state after each one, with the writer's objects looked up once a chunk (the log's
-        decoded frames come in thousands to one channel)."""
+        """add(channel_id, t_ns, data, 0) for each (t_ns, data) in order: the same bytes, and
+        the same state once a chunk is written (the log's decoded frames come in thousands
+        to one channel). Each chunk's share is written in one piece, its index and the
+        statistics brought up after; repair() rebuilds both from the bytes, as for add()."""
         if not self.fast:
             for t_ns, data in messages:
                 self._add_public(channel_id, t_ns, data, 0)
             return
         cb, stats, size, pack = self._cb, self._stats, self._size, _MESSAGE.pack
-        counts = stats.channel_message_counts
-        buf = cb.record_writer._buffer
-        index = None
-        for t_ns, data in messages:
+        i, total = 0, len(messages)
+        while i < total:
             if cb.num_messages == 0:  # as in _add_fast
                 self._snapshot = (len(self._chunks), stats.message_count,
                                   dict(stats.channel_message_counts), stats.message_start_time,
                                   stats.message_end_time)
-                index = None
+            buf = cb.record_writer._buffer
             pos = buf.tell()
-            buf.write(pack(5, 22 + len(data), channel_id, 0, t_ns, t_ns) + data)
+            parts, rows, full = [], [], False
+            j = i
+            while j < total:  # up to the message that ends past the chunk size (add() then
+                t_ns, data = messages[j]  # writes the chunk out)
+                n = len(data)
+                parts += (pack(5, 22 + n, channel_id, 0, t_ns, t_ns), data)
+                rows.append((t_ns, pos))
+                pos += 31 + n
+                j += 1
+                if pos > size:
+                    full = True
+                    break
+            buf.write(b"".join(parts))
+            index = cb.message_indices.get(channel_id)
             if index is None:
-                index = cb.message_indices.get(channel_id)
-                if index is None:
-                    index = cb.message_indices[channel_id] = _Index(channel_id, [])
-            index.records.append((t_ns, pos))
-            if cb.num_messages == 0 or t_ns < cb.message_start_time:
-                cb.message_start_time = t_ns
-            if t_ns > cb.message_end_time:
-                cb.message_end_time = t_ns
-            cb.num_messages += 1
-            if stats.message_count == 0 or t_ns < stats.message_start_time:
-                stats.message_start_time = t_ns
-            if t_ns > stats.message_end_time:
-                stats.message_end_time = t_ns
-            counts[channel_id] += 1
-            stats.message_count += 1
-            if pos + 31 + len(data) > size:
+                index = cb.message_indices[channel_id] = _Index(channel_id, [])
+            index.records.extend(rows)
+            times = [t for t, _ in rows]
+            first, last, count = min(times), max(times), j - i
+            if cb.num_messages == 0 or first < cb.message_start_time:
+                cb.message_start_time = first
+            if last > cb.message_end_time:
+                cb.message_end_time = last
+            cb.num_messages += count
+            if stats.message_count == 0 or first < stats.message_start_time:
+                stats.message_start_time = first
+            if last > stats.message_end_time:
+                stats.message_end_time = last
+            stats.channel_message_counts[channel_id] += count
+            stats.message_count += count
+            if full:
                 with sigint_deferred():  # a chunk is written whole or not at all
                     self._finalize()
-                buf = cb.record_writer._buffer  # a new one for the next chunk
-                index = None
+            i = j
 
     def repair(self) -> None:
         """Make the open chunk, its index and the statistics agree again (after an interrupt)."""

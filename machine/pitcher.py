@@ -121,6 +121,11 @@ class Pitcher:
         times = self.t_ns + step_offsets(n, self.dt_ns)
         dt = self.dt_ns * 1e-9
         i = 0
+        if n and not self._in_contact and not self._arrivals:  # no ball: one call
+            pk.advance(self.y, self.p, dt, n, self.w_set[0], self.w_set[1], self.enable, False,
+                       rows)
+            self.t_ns += n * self.dt_ns
+            i = n
         while i < n:
             if not self._in_contact and self._arrivals and self._arrivals[0] <= self.t_ns:
                 self._arrivals.pop(0)

@@ -131,8 +131,9 @@ class Plant:
             self.flights.append(f)
             new.append(f)
         self._exits_seen = self.pitcher.exit_count
-        new += self._hit_flights
-        self._hit_flights = []
+        if self._hit_flights:
+            new += self._hit_flights
+            self._hit_flights = []
         self.t_ns = t1
         return PlantChunk(t0, t1, drive, pitch, tuple(new))
 

@@ -25,9 +25,10 @@ class Positioner:
 
     def advance_to(self, t_ns: int) -> None:
         """Move for the time up to t_ns."""
-        step = self.cfg.speed_m_s * max(0, t_ns - self.t_ns) * 1e-9
         d = self.target_m - self.position_m
-        self.position_m += max(-step, min(step, d))
+        if d or self.position_m == 0.0:  # at its target (most of the time) it stays there
+            step = self.cfg.speed_m_s * max(0, t_ns - self.t_ns) * 1e-9
+            self.position_m += max(-step, min(step, d))
         self.t_ns = max(self.t_ns, t_ns)
 
     @property

@@ -10,7 +10,7 @@ PLC sees exactly what it would see on a real adapter.
 
 from __future__ import annotations
 
-import heapq
+import bisect
 import time
 import uuid
 from collections.abc import Callable
@@ -141,6 +141,7 @@ class Session:
         self.hits: list[Hit] = []  # the impacts since the current (or last) shot began
         self.t_ns = 0
         self.frames = 0
+        # frames for the log, sorted by (time, arrival): (t_ns, n, frame, sender)
         self._pending: list[tuple[int, int, can.Message, str]] = []
         self._closed = False
 
@@ -174,7 +175,11 @@ class Session:
             if sender == "PLC" and self.faults.command_passes(msg, t):
                 self.rig.handle(msg)
             if self.on_frame is not None:
-                heapq.heappush(pending, (round(msg.timestamp * 1e9), n, msg, sender))
+                t_msg = round(msg.timestamp * 1e9)
+                if not pending or t_msg >= pending[-1][0]:
+                    pending.append((t_msg, n, msg, sender))  # in order: most frames
+                else:
+                    bisect.insort(pending, (t_msg, n, msg, sender))
         self.frames = n
         for b in self._unread:
             while b.recv(timeout=0.0) is not None:
@@ -196,9 +201,13 @@ class Session:
         # Frames reach the tap in send order; a frame stamped when it has crossed the bus
         # can be sent before one of the devices' earlier frames. The log gets bus order.
         l0 = time.perf_counter()
-        while self._pending and self._pending[0][0] <= t_ns:
-            t, _, msg, sender = heapq.heappop(self._pending)
-            self.on_frame(t, msg, sender)
+        pending, on_frame = self._pending, self.on_frame
+        k, n = 0, len(pending)
+        while k < n and pending[k][0] <= t_ns:
+            k += 1
+        for t, _, msg, sender in pending[:k]:
+            on_frame(t, msg, sender)
+        del pending[:k]
         return time.perf_counter() - l0
 
     def run_until(self, done: Callable[[], bool], timeout_ns: int) -> bool:

@@ -131,9 +131,10 @@ class FrameLayout:
 
     def decode(self, data: bytes | bytearray) -> dict[str, Any]:
         """Physical values of a payload, in DBC signal order."""
-        if not self.fast or len(data) < self.length:
+        n = len(data)
+        if not self.fast or n < self.length:
             return self.definition.decode(bytes(data), decode_choices=False)
-        if len(data) > self.length:
+        if n > self.length:
             data = data[:self.length]
         return self._decode(int.from_bytes(data, "little"))
 

@@ -88,13 +88,14 @@ class ScanRuntime:
 
     def _drain(self) -> list[can.Message]:
         frames: list[can.Message] = []
-        recv, most = self.bus.recv, self.max_frames
-        while len(frames) < most:
+        recv, room = self.bus.recv, self.max_frames
+        while room > 0:
             msg = recv(timeout=0.0)
             if msg is None:
                 break
             if not msg.is_error_frame and not msg.is_remote_frame:
                 frames.append(msg)
+                room -= 1
         return frames
 
     def _emit(self, name: str, signals: dict, now_ns: int) -> None:

@@ -127,13 +127,19 @@ class ShotSequence:
 
     # ------------------------------------------------------------------- host
     def _host(self, image: ProcessImage) -> None:
-        for frame in image.events("ShotRequest"):
+        requests, commands = [], []  # image.events() of both, in one look at the frames
+        for frame in image.received:
+            if frame.name == "ShotRequest":
+                requests.append(frame)
+            elif frame.name == "HostCommand":
+                commands.append(frame)
+        for frame in requests:
             sid = int(frame.signals["ShotId"])
             if sid == self._request_id:
                 continue
             self._request_id = sid
             self._accept_request(sid, frame.signals)
-        for frame in image.events("HostCommand"):
+        for frame in commands:
             seq = int(frame.signals["Seq"])
             if seq == self._host_seq:
                 continue

@@ -25,9 +25,8 @@ DEBOUNCE_NS = 1 * MS
 FEED_CONFIRM_NS = 50 * MS  # the feed reports a release within its status latency
 STILL_BAND_DEG = 0.25  # a bat at rest: the potentiometer's noise (0.02 deg rms) stays inside
 TRACK_NS = 1_000 * MS  # angle history kept for still_for (longer than any window asked)
-_ANGLES = tuple(f"Angle{i}" for i in range(4))  # AngleSamples' and TorqueSamples' signals
+_ANGLES = tuple(f"Angle{i}" for i in range(4))  # AngleSamples' and TorqueSamples' samples
 _TORQUES = tuple(f"Torque{i}" for i in range(4))
-_SATS = tuple(f"Sat{i}" for i in range(4))
 
 
 def _channel(names: tuple[str, ...], value: Any) -> str:
@@ -180,7 +179,8 @@ class Supervisor:
         vals = [float(s[k]) for k in _ANGLES]
         self._angles.extend(vals)
         if not self.saturated:  # latched: once set, only clear() resets it
-            self.saturated = any(s.get(k, 0) for k in _SATS)
+            self.saturated = bool(s.get("Sat0", 0) or s.get("Sat1", 0) or s.get("Sat2", 0)
+                                  or s.get("Sat3", 0))
         newest = vals[-1]
         self._angle_track.add(now_ns, min(vals), max(vals))  # keeps TRACK_NS of them
         if self.angle_deg is None or abs(newest - self.angle_deg) > ANGLE_STEP_DEG:

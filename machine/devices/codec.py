@@ -43,6 +43,7 @@ class Codec:
     def __init__(self, name: str, bitrate: int = 1_000_000) -> None:
         self.layout = layout(name)
         self.msg = self.layout.definition
+        self._id, self._dlc = self.layout.frame_id, self.layout.length
         self.name = name
         self.bit_time_ns = round(frame_bits_nominal(self.msg.length) * 1e9 / bitrate)
         sig = self.msg.signals
@@ -71,9 +72,9 @@ class Codec:
         t = ready_ns + self.bit_time_ns
         return t, can.Message(
             timestamp=t * 1e-9,
-            arbitration_id=self.layout.frame_id,
+            arbitration_id=self._id,
             is_extended_id=False,
-            dlc=self.layout.length,
+            dlc=self._dlc,
             data=data,
             is_rx=False,
         )

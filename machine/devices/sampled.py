@@ -112,7 +112,21 @@ class SensorBank:
         self._min_period = int(self.clock[:, sk.CL_PERIOD].min())
         self._out: np.ndarray = np.empty((self.chan.shape[0], 0))
         self.counts_now: list[int] = []  # this chunk's samples per sensor
+        self._summary = np.zeros(2, dtype=np.int64)  # earliest next sample, furthest cursor
+        self._min_next, self._max_cursor = 0, 0
+        self._max_channels = int(self.clock[:, sk.CL_CHANNELS].max())
         self._ready = True
+
+    def _draw_noise(self, most: int) -> None:
+        """Refill the streams: each its unread rest, then fresh normals, to one width with
+        room for `most` samples of every sensor (rare: NOISE_BLOCK lasts seconds)."""
+        cursors = self.clock[:, sk.CL_CURSOR].tolist()
+        rests = [self.noise[s, c:] for s, c in enumerate(cursors)]
+        width = max(NOISE_BLOCK, self._max_channels * most, *(r.shape[0] for r in rests))
+        self.noise = np.array([np.concatenate((r, sen.rng.standard_normal(width - r.shape[0])))
+                               for sen, r in zip(self.sensors, rests, strict=True)])
+        self.clock[:, sk.CL_CURSOR] = 0
+        self._max_cursor = 0
 
     def run(self, chunk: PlantChunk) -> None:
         """Condition every sensor's channels over the chunk (once a chunk)."""
@@ -123,24 +137,19 @@ class SensorBank:
             self._build()
         for k, value in self.constants:
             self.values[k] = value()
-        # A sensor's samples in a chunk: its clock's ticks after the chunk's start (they
-        # came before), up to its end; the first chunk also has the one at its start.
-        most = (chunk.t1_ns - chunk.t0_ns) // self._min_period + 1
+        # no sensor takes more samples than the earliest clock ticks up to the chunk's end
+        most = max(0, (chunk.t1_ns - self._min_next) // self._min_period + 1)
         if self._out.shape[1] < most:
             self._out = np.empty((self.chan.shape[0], most))
         self.out = self._out
-        for s, (cursor, channels) in enumerate(
-                self.clock[:, [sk.CL_CURSOR, sk.CL_CHANNELS]].tolist()):
-            if cursor + channels * most > NOISE_BLOCK:  # the rest of the stream, then more
-                rest = self.noise[s, cursor:]
-                fresh = self.sensors[s].rng.standard_normal(NOISE_BLOCK - rest.shape[0])
-                self.noise[s] = np.concatenate((rest, fresh))
-                self.clock[s, sk.CL_CURSOR] = 0
+        if self._max_cursor + self._max_channels * most > self.noise.shape[1]:
+            self._draw_noise(most)
         sk.sample_chunk(chunk.drive.rows, chunk.pitcher.rows, chunk.drive.t_ns,
                         int(chunk.t0_ns), self.chan, self.values, self.filt, self.state,
-                        self.clock, self.noise, self.counts, self.out)
+                        self.clock, self.noise, self.counts, self.out, self._summary)
         self.counts_now = self.counts.tolist()
         self.firsts = self.clock[:, sk.CL_FIRST].tolist()
+        self._min_next, self._max_cursor = self._summary.tolist()
 
 
 class SampledSensor(Device):
@@ -178,8 +187,8 @@ class SampledSensor(Device):
         self._extra_keys: tuple[str, ...] = ()
 
     def _observe(self, chunk: PlantChunk) -> None:
-        if chunk.drive.t_ns.size == 0:
-            return
+        if chunk.t1_ns == chunk.t0_ns:
+            return  # no sub-step
         bank = self.bank
         if bank.chunk is not chunk:  # the first sensor to see the chunk runs the bank
             bank.run(chunk)

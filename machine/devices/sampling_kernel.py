@@ -54,7 +54,7 @@ def interp_at(x: float, xp: np.ndarray, fp: np.ndarray) -> float:
 def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
                  chan: np.ndarray, values: np.ndarray, filt: np.ndarray, state: np.ndarray,
                  clock: np.ndarray, noise: np.ndarray, counts: np.ndarray,
-                 out: np.ndarray) -> None:
+                 out: np.ndarray, summary: np.ndarray) -> None:
     """Condition every channel over the chunk and take the samples that fall in it.
 
     drive (n, drive_kernel.N_TRACE), pitcher (n, pitcher_kernel.N_TRACE): the chunk's
@@ -69,6 +69,7 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
     the sensor's next standard normals from noise (S, L) (its generator's stream: for a
     sensor of C channels and m samples, the next C m of them, channel after channel, as
     one draw of shape (C, m) would give). The caller keeps C m of them ahead of the cursor.
+    summary (2,) int64: the earliest next sample time and the furthest noise cursor, after.
     """
     n = t.shape[0]
     last = t[n - 1]
@@ -120,6 +121,8 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
         for j in range(m):
             out[k, j] = interp_at(float(nxt + j * period), tt, yy) + rms * noise[s, at + j]
         state[k, ST_Y] = y[n - 1]
+    summary[0] = clock[0, CL_NEXT] + counts[0] * clock[0, CL_PERIOD]
+    summary[1] = 0
     for s in range(clock.shape[0]):
         m = counts[s]
         clock[s, CL_CURSOR] += clock[s, CL_CHANNELS] * m
@@ -127,3 +130,5 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
         clock[s, CL_NEXT] += m * clock[s, CL_PERIOD]
         clock[s, CL_T_PREV] = last
         clock[s, CL_STARTED] = 1
+        summary[0] = min(summary[0], clock[s, CL_NEXT])
+        summary[1] = max(summary[1], clock[s, CL_CURSOR])

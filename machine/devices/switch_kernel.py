@@ -10,10 +10,12 @@ from numba import njit
 
 
 @njit(cache=True, error_model="numpy")
-def value_range(x: np.ndarray) -> tuple[float, float]:
-    """(min, max) of x (n >= 1), or (nan, nan) if x holds a NaN (as numpy's min and max)."""
-    lo = hi = x[0]
-    for v in x:
+def value_range(rows: np.ndarray, col: int) -> tuple[float, float]:
+    """(min, max) of rows[:, col] (n >= 1 rows), or (nan, nan) if it holds a NaN (as numpy's
+    min and max)."""
+    lo = hi = rows[0, col]
+    for i in range(rows.shape[0]):
+        v = rows[i, col]
         if math.isnan(v):
             return math.nan, math.nan
         if v < lo:

@@ -52,10 +52,9 @@ class SwitchTerminal(Device):
     def _observe(self, chunk: PlantChunk) -> None:
         t = chunk.drive.t_ns
         if t.size:
-            angle = chunk.drive.col(k.C_TH)
             # Most chunks move the bat across no flag edge (at rest, most of a shot): the
             # trace is searched only for switches whose edge lies within its range.
-            lo, hi = value_range(angle)
+            lo, hi = value_range(chunk.drive.rows, k.C_TH)
             if lo != lo or hi != hi:  # NaN in the trace: let _edges look
                 near = self.specs
             else:  # an edge needs an angle past the flag (out of it, when on) or on it (off)
@@ -66,10 +65,10 @@ class SwitchTerminal(Device):
             if near:
                 t_prev = chunk.t0_ns if self._t_prev is None else self._t_prev
                 tt = np.concatenate(([t_prev], t)).astype(float)
-                th = np.concatenate(([self._th_prev], angle))
+                th = np.concatenate(([self._th_prev], chunk.drive.col(k.C_TH)))
                 for s in near:
                     self._edges(s, tt, th)
-            self._t_prev, self._th_prev = int(t[-1]), float(angle[-1])
+            self._t_prev, self._th_prev = int(t[-1]), float(chunk.drive.rows[-1, k.C_TH])
         self._pending.sort()
         while self._pending and self._pending[0][0] <= chunk.t1_ns:
             t_out, ch, lvl = self._pending.pop(0)
