@@ -86,7 +86,7 @@ class SessionLog:
         self._add = self._sink.add
         self._codec = FrameCodec(database())
         self._frames: dict[tuple[int, bool, str], tuple[FrameEncoder, bool]] = {}
-        self._pending = 0  # frames whose signals are not decoded yet
+        self._raw: list[tuple[int, FrameEncoder, bytes]] = []  # frames not written yet
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
         self._seq = 0
@@ -187,21 +187,23 @@ class SessionLog:
 
     def can_frame(self, t_ns: int, msg: can.Message, sender: str) -> None:
         """Log one CAN frame raw on /can/frames and its signals on /can/<FrameName>."""
+        if self._closed:
+            _refuse()
         key = (msg.arbitration_id, msg.is_extended_id, sender)
         entry = self._frames.get(key)
         if entry is None:
             entry = self._frame_type(key)
         enc, decodes = entry
-        data = msg.data
-        self._add(self._frames_cid, t_ns, enc.raw(t_ns, data), self._seq)  # ~3600 a second
-        self._seq = (self._seq + 1) & 0xFFFFFFFF
+        data = bytes(msg.data)
+        # Kept, then written in bulk by _drain() (~3600 a second): raw in arrival order
+        # with consecutive sequence numbers, signals decoded per frame type.
+        self._raw.append((t_ns, enc, data))
         self.last_t_ns = t_ns
         if decodes:
-            enc.pending.append((t_ns, bytes(data)))  # decoded in bulk by _drain()
-            self._pending += 1
-            if self._pending >= PENDING_FRAMES:
-                with sigint_deferred():
-                    self._drain()
+            enc.pending.append((t_ns, data))
+        if len(self._raw) >= PENDING_FRAMES:
+            with sigint_deferred():
+                self._drain()
 
     def bat_state(self, t_ns: int, angle_rad: float, omega_rad_s: float,
                   torque_nm: float) -> None:
@@ -264,8 +266,11 @@ class SessionLog:
         return entry
 
     def _drain(self) -> None:
-        """Decode the frames kept since the last drain and log their signals."""
-        self._pending = 0
+        """Write the frames kept since the last drain: raw, then their decoded signals."""
+        raw, self._raw = self._raw, []
+        if raw:
+            self._bulk(self._frames_cid, [(t, enc.raw(t, d)) for t, enc, d in raw], self._seq)
+            self._seq = (self._seq + len(raw)) & 0xFFFFFFFF
         for enc in self._codec.encoders.values():
             if not enc.pending:
                 continue
@@ -273,12 +278,16 @@ class SessionLog:
             decoded = enc.drain()
             if ft.topic is None or ft.schema is None or not decoded:
                 continue
-            cid = self._channel(ft.topic, ft.schema, ft.units)
-            if self._add is self._sink.add:
-                self._sink.add_many(cid, decoded)
-            else:  # closed: _add refuses
-                for t_ns, data in decoded:
-                    self._add(cid, t_ns, data, 0)
+            self._bulk(self._channel(ft.topic, ft.schema, ft.units), decoded)
+
+    def _bulk(self, cid: int, messages: list[tuple[int, bytes]],
+              sequence: int | None = None) -> None:
+        """Add messages to one channel in order (sequence numbers from `sequence`, or 0)."""
+        if self._add is self._sink.add:
+            self._sink.add_many(cid, messages, sequence)
+        else:  # closed: _add refuses
+            for k, (t_ns, data) in enumerate(messages):
+                self._add(cid, t_ns, data, 0 if sequence is None else (sequence + k) & 0xFFFFFFFF)
 
     def _channel(self, topic: str, schema: dict[str, Any],
                  units: Mapping[str, str] | None = None) -> int:

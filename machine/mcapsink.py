@@ -95,14 +95,17 @@ class MessageSink:
             with sigint_deferred():  # a chunk is written whole or not at all
                 self._finalize()
 
-    def add_many(self, channel_id: int, messages: list[tuple[int, bytes]]) -> None:
-        """add(channel_id, t_ns, data, 0) for each (t_ns, data) in order: the same bytes, and
+    def add_many(self, channel_id: int, messages: list[tuple[int, bytes]],
+                 sequence: int | None = None) -> None:
+        """add(channel_id, t_ns, data, seq) for each (t_ns, data) in order, seq 0 or counting
+        up from `sequence` (mod 2**32): the same bytes, and
         the same state once a chunk is written (the log's decoded frames come in thousands
         to one channel). Each chunk's share is written in one piece, its index and the
         statistics brought up after; repair() rebuilds both from the bytes, as for add()."""
         if not self.fast:
-            for t_ns, data in messages:
-                self._add_public(channel_id, t_ns, data, 0)
+            for k, (t_ns, data) in enumerate(messages):
+                self._add_public(channel_id, t_ns, data,
+                                 0 if sequence is None else (sequence + k) & 0xFFFFFFFF)
             return
         cb, stats, size, pack = self._cb, self._stats, self._size, _MESSAGE.pack
         i, total = 0, len(messages)
@@ -118,7 +121,8 @@ class MessageSink:
             while j < total:  # up to the message that ends past the chunk size (add() then
                 t_ns, data = messages[j]  # writes the chunk out)
                 n = len(data)
-                parts += (pack(5, 22 + n, channel_id, 0, t_ns, t_ns), data)
+                seq = 0 if sequence is None else (sequence + j) & 0xFFFFFFFF
+                parts += (pack(5, 22 + n, channel_id, seq, t_ns, t_ns), data)
                 rows.append((t_ns, pos))
                 pos += 31 + n
                 j += 1

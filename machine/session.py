@@ -136,6 +136,7 @@ class Session:
         self.runtime = ScanRuntime(bus(), self.program, scan_ns=SCAN_NS)
         self.sender = {m.frame_id: m.senders[0] for m in self.db.messages}
         self.on_frame = on_frame
+        self.after_step: list[Callable[[int], None]] = []  # called with t_ns after each step
         self.timers = Timers()
         self.faults = FaultInjector(faults or [], seed)
         self.hits: list[Hit] = []  # the impacts since the current (or last) shot began
@@ -186,6 +187,11 @@ class Session:
                 pass
         w5 = time.perf_counter()
         log_s = self._log_until(t)
+        if self.after_step:
+            l0 = time.perf_counter()
+            for hook in self.after_step:
+                hook(t)
+            log_s += time.perf_counter() - l0
         tm = self.timers
         tm.plant += w1 - w0
         tm.solver += w2 - w1

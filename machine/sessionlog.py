@@ -47,8 +47,9 @@ class SessionRecorder:
         self._notes = 0
 
     def attach_session(self, session: Any) -> None:
-        """Follow this session's PLC events."""
+        """Follow this session's PLC events (logged once a step, after its frames)."""
         self._session = session
+        session.after_step.append(self.events)
 
     def can_frame(self, t_ns: int, msg: can.Message, sender: str) -> None:
         """Log one frame (and what follows from it)."""
@@ -68,12 +69,15 @@ class SessionRecorder:
                     w = (a - self._last_angle[1]) / ((t_ns - self._last_angle[0]) * 1e-9)
                 self._last_angle = (t_ns, a)
                 self.log.bat_state(t_ns, a, w, self._torque)
+
+    def events(self, t_ns: int) -> None:
+        """Log the PLC's events and the injected faults' notes since the last step."""
         s = self._session
-        if s is not None and len(s.faults.notes) > self._notes:
+        if len(s.faults.notes) > self._notes:
             for t_ev, text in s.faults.notes[self._notes:]:
                 self.log.plc_event(t_ev, text, 3, name="fault")
             self._notes = len(s.faults.notes)
-        if s is not None and len(s.program.events) > self._events:
+        if len(s.program.events) > self._events:
             for t_ev, text in s.program.events[self._events:]:
                 level = 4 if "ABORTING" in text or "refused" in text else 2
                 self.log.plc_event(t_ev, text, level)

@@ -247,6 +247,6 @@ def test_signals_are_decoded_without_flush_too(tmp_path: Path,
     with SessionLog(path, {}, {}) as log:
         for f in sent:
             log.can_frame(f.t_ns, f.msg, f.sender)
-        assert log._pending < 64  # drained as it went
+        assert len(log._raw) < 64  # drained as it went
     topics = log_info(path)["topics"]
     assert sum(n for t, n in topics.items() if t != lt.CAN_FRAMES) == len(sent)

@@ -140,25 +140,30 @@ def test_cut_files_keep_every_whole_chunk(tmp_path: Path) -> None:
 
 
 class _CtrlC:
-    """A tracer that raises KeyboardInterrupt the first time `line` of
-    MessageSink._add_fast runs in or after its `after`-th call (line None: only record)."""
+    """A tracer that raises KeyboardInterrupt the first time `line` (code name, line number)
+    of the per-frame hot path runs in or after its `after`-th call (line None: only record).
 
-    code = MessageSink._add_fast.__code__
+    The hot path is what runs outside sigint_deferred(): SessionLog.can_frame (it keeps
+    frames for a bulk write that is deferred) and MessageSink._add_fast (the other records).
+    """
 
-    def __init__(self, line: int | None, after: int) -> None:
+    codes = (MessageSink._add_fast.__code__, SessionLog.can_frame.__code__)
+
+    def __init__(self, line: tuple[str, int] | None, after: int) -> None:
         self.line, self.after, self.calls, self.fired = line, after, 0, False
-        self.seen: set[int] = set()
+        self.seen: set[tuple[str, int]] = set()
 
     def __call__(self, frame: FrameType, event: str, _arg: Any) -> Any:
-        if frame.f_code is not self.code:
+        if frame.f_code not in self.codes:
             return None
         self.calls += 1
         return self._local if self.calls >= self.after else None
 
     def _local(self, frame: FrameType, event: str, _arg: Any) -> Any:
         if event == "line":
-            self.seen.add(frame.f_lineno)
-            if frame.f_lineno == self.line and not self.fired:
+            where = (frame.f_code.co_name, frame.f_lineno)
+            self.seen.add(where)
+            if where == self.line and not self.fired:
                 self.fired = True
                 raise KeyboardInterrupt
         return self._local
@@ -177,7 +182,8 @@ def _session_with(path: Path, tracer: _CtrlC) -> None:
 def test_ctrl_c_anywhere_in_the_hot_path_leaves_a_consistent_file(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(mcaplog, "CHUNK_SIZE", 6_000)  # chunks also end inside the hot path
-    probe = _CtrlC(None, 1)
+    monkeypatch.setattr(mcaplog, "PENDING_FRAMES", 16)  # and bulk writes start from it
+    probe = _CtrlC(None, 37)  # the lines run from the 37th call on
     _session_with(tmp_path / "probe.mcap", probe)
     assert len(probe.seen) >= 15  # every line of the hot path, the rare ones included
     for line in sorted(probe.seen):
