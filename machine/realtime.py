@@ -51,6 +51,8 @@ class MachineRunStats:
     max_lag_ms: float = 0.0
     frames_out: int = 0
     commands_in: int = 0
+    commands_refused: int = 0  # short payloads, values outside the DBC's range
+    last_refused: str = ""
     impacts: list[dict[str, Any]] = field(default_factory=list)
 
 
@@ -96,6 +98,8 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
             if sender.get(msg.arbitration_id) == "PLC" and injector.command_passes(msg, t):
                 stats.commands_in += int(rig.handle(msg))
         stats.steps += 1
+    stats.commands_refused = rig.rejected
+    stats.last_refused = next((d.last_rejected for d in rig.devices if d.last_rejected), "")
     return stats
 
 

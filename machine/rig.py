@@ -77,8 +77,17 @@ class Rig:
         return frames
 
     def handle(self, msg: can.Message) -> bool:
-        """Deliver a command frame to the device it addresses; False if none takes it."""
+        """Deliver a command frame to the device it addresses; False if none takes it.
+
+        Error and remote frames carry no command: no device takes them."""
+        if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id:
+            return False
         return any(d.handle(msg) for d in self.devices)
+
+    @property
+    def rejected(self) -> int:
+        """Command frames the devices refused (short payload, value out of range)."""
+        return sum(d.rejected for d in self.devices)
 
     def run(self, t_end_ns: int, step_ns: int = 1_000_000) -> list[can.Message]:
         """Step to t_end_ns in steps of step_ns, collecting every frame."""

@@ -33,6 +33,7 @@ class Fault(IntEnum):
     HOST_STOP = 16
     FEED_JAM = 17
     SWITCH_CHATTER = 18
+    OUTPUT_INVALID = 19
 
 
 DESCRIPTIONS = {
@@ -55,4 +56,5 @@ DESCRIPTIONS = {
     Fault.HOST_STOP: "stopped by the host",
     Fault.FEED_JAM: "the ball feed did not release at its scheduled time",
     Fault.SWITCH_CHATTER: "a bat-angle switch bounced (edges closer than its debounce time)",
+    Fault.OUTPUT_INVALID: "the program wrote an output its frame cannot carry (not sent)",
 }

@@ -57,6 +57,8 @@ class ProcessImage:
     bad_frames: int = 0  # frames not in the DBC, not decoding, or holding unusable values
     last_bad: str = ""
     overruns: int = 0  # scans that missed their deadline (free-running only)
+    bad_outputs: int = 0  # output frames that did not encode (not sent)
+    last_bad_output: str = ""
     _layouts: dict[int, FrameLayout] = field(default_factory=dict, repr=False)
 
     def _layout(self, frame_id: int) -> FrameLayout:

@@ -103,7 +103,16 @@ class ScanRuntime:
         if lay is None:
             lay = self._layouts[name] = FrameLayout(self.db.get_message_by_name(name))
         spec = lay.definition
-        data = lay.encode_strict(signals)  # = spec.encode(signals, strict=True)
+        try:
+            data = lay.encode_strict(signals)  # = spec.encode(signals, strict=True)
+        except Exception as exc:  # noqa: BLE001 - cantools raises several kinds
+            # A frame that cannot carry what the program wrote is not sent at all (a
+            # clamped or truncated command could move the machine): counted, and the
+            # program faults on it next scan (Fault.OUTPUT_INVALID), its safe outputs
+            # being constants that always encode.
+            self.image.bad_outputs += 1
+            self.image.last_bad_output = f"{name} {signals}: {exc}"
+            return
         self.bus.send(
             can.Message(
                 arbitration_id=spec.frame_id,

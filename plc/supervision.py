@@ -81,6 +81,8 @@ class Supervisor:
         self._angles = deque(maxlen=500)
         self._angle_track = AngleTrack(STILL_BAND_DEG, TRACK_NS)
         self._overruns = 0
+        self._bad_outputs = 0
+        self.output_invalid = False  # an output of the last scan did not encode
         self._start_ns: int | None = None
         self.lost_node = ""
         # What read() takes from each frame it looks into (any other frame is not decoded).
@@ -116,6 +118,8 @@ class Supervisor:
                     reader(f.signals, now_ns)
                 except ValueError as exc:  # a value its bits allow but the field has not
                     image.reject(f, str(exc))
+        self.output_invalid = image.bad_outputs > self._bad_outputs
+        self._bad_outputs = image.bad_outputs
         if image.overruns > self._overruns:
             self._overruns = image.overruns
             self.scan_overrun = True
@@ -251,6 +255,8 @@ class Supervisor:
                 return Fault.HEARTBEAT_LOST
         if self.scan_overrun and state is not State.ABORTED:
             return Fault.SCAN_OVERRUN
+        if self.output_invalid and state is not State.ABORTED:
+            return Fault.OUTPUT_INVALID
         if state in MOVING and self.saturated:
             return Fault.SENSOR_RANGE
         if state in MOVING and self.chatter:

@@ -1,6 +1,7 @@
 """Property tests (hypothesis) on every decoder a hostile input reaches.
 
-CAN frames of any identifier, length and payload into the PLC's process image and program;
+CAN frames of any identifier, length and payload into the PLC's process image and program
+and into the emulated machine's devices;
 MCAP logs cut short and bit-flipped into the log readers, replay and recovery; TOML files
 with random fields into the bat, ball, machine and PLC configuration loaders. Each must
 give a result or the project's own error, never any other exception. Every test is
@@ -31,6 +32,7 @@ from machine.logread import iter_messages, iter_timed_frames, log_info, read_att
 from machine.logrecover import recover
 from machine.mcaplog import SessionLog
 from machine.replay import replay
+from machine.rig import Rig
 from machine.sessionlog import SessionRecorder
 from plc.config import dumps, load_config
 from plc.errors import PlcError
@@ -226,6 +228,68 @@ def _frame(name: str, **signals: float) -> can.Message:
 def test_plc_program_found_cases(extra: list[tuple[int, can.Message]]) -> None:
     image = _run_shot(plc_config(), extra)
     assert image.bad_frames >= 0
+
+
+COMMANDS = [m for m in DB.messages if m.senders == ["PLC"] and "HOST" not in m.receivers
+            and not m.name.startswith("Heartbeat")]  # what the machine's nodes act on
+
+
+@functools.cache
+def _rig() -> Rig:
+    return Rig(load_machine(), load_bat("ash"), seed=3, pressure_pa_g=3e5, rpm=(1500.0, 1500.0),
+               location_m=0.7)
+
+
+def _in_range(msg: can.Message) -> bool:
+    definition = DB.get_message_by_frame_id(msg.arbitration_id)
+    if len(msg.data) < definition.length:
+        return False
+    values = definition.decode(bytes(msg.data), decode_choices=False)
+    return all(s.minimum - 1e-9 <= values[s.name] <= s.maximum + 1e-9
+               for s in definition.signals)
+
+
+@bounded(150, 5_000)
+@given(st.lists(st.one_of(
+    frames, _structured(COMMANDS),
+    st.builds(lambda fid, data: can.Message(arbitration_id=fid, data=data,
+                                            is_extended_id=False, check=False),
+              st.sampled_from([m.frame_id for m in COMMANDS]), st.binary(max_size=8))),
+    max_size=30))
+def test_machine_takes_any_command_frame(batch: list[can.Message]) -> None:
+    # The emulated devices on a real bus get whatever is sent with a command's id: each
+    # frame is acted on or refused and counted (a short payload, a value outside the DBC's
+    # range such as ValveCmd.Position 3), never an exception; the machine runs on.
+    rig = _rig()
+    command_ids = {m.frame_id for m in COMMANDS}
+    before = rig.rejected
+    for msg in batch:
+        taken = rig.handle(msg)
+        assert taken == (msg.arbitration_id in command_ids)
+    assert rig.rejected - before == sum(
+        1 for m in batch if m.arbitration_id in command_ids and not _in_range(m))
+    rig.step_to(rig.t_ns + 2_000_000)
+    rig.poll()
+
+
+def test_a_refused_command_leaves_the_last_one_standing() -> None:
+    rig = Rig(load_machine(), load_bat("ash"), seed=0, pressure_pa_g=3e5)
+    valve = next(d for d in rig.devices if d.node == "VALVE")
+    was = valve.commanded
+    raw = DB.get_message_by_name("ValveCmd").encode(
+        {"Position": 1, "Mode": 1, "Seq": 4, "ActTime_us": 0}, strict=False)
+    word = int.from_bytes(raw, "little") | 0b11  # Position 3: no such valve position
+    bad = can.Message(arbitration_id=DB.get_message_by_name("ValveCmd").frame_id,
+                      is_extended_id=False, data=word.to_bytes(len(raw), "little"))
+    assert rig.handle(bad)
+    rig.step_to(rig.t_ns + 5_000_000)
+    assert valve.commanded == was and valve.rejected == 1
+    assert valve.last_rejected == "ValveCmd.Position = 3 (allowed 0 to 2)"
+    short = can.Message(arbitration_id=DB.get_message_by_name("RegulatorCmd").frame_id,
+                        is_extended_id=False, data=b"\x10")
+    assert rig.handle(short)
+    assert rig.rejected == 2
+    assert "RegulatorCmd with 1 data bytes (2 needed)" in [d.last_rejected for d in rig.devices]
 
 
 @bounded(40)

@@ -252,3 +252,24 @@ def test_manual_modes_and_their_interlocks(rig) -> None:
     guard_open = replace(Script(), guard_open_at_ms=300.0)  # open while IDLE: no fault
     field, seq, _ = run(rig, guard_open, 800, shots=0, actions=[(600, "call", jog(1))])
     assert any("JOG refused" in e for _, e in seq.events)
+
+
+class BadOutput(ShotSequence):
+    """The program with a bug: at bad_at_ns it writes a setpoint no frame can carry."""
+
+    bad_at_ns = 150 * MS
+
+    def scan(self, image, now_ns: int) -> None:
+        super().scan(image, now_ns)
+        if now_ns == self.bad_at_ns:
+            image.send("RegulatorCmd", {"Setpoint_bar": 50.0})  # the DBC carries 0-10 bar
+
+
+def test_an_output_that_does_not_encode_is_not_sent_and_faults(rig) -> None:
+    # The runtime does not fall over on it, nor send a clamped command: the frame is
+    # dropped and counted, and the program goes to its safe state on the next scan.
+    seq = BadOutput(plc_config())
+    field, seq, _ = run(rig, Script(), 2500, plc=seq)
+    assert_safe(field, seq, Fault.OUTPUT_INVALID)
+    setpoints = [c[2]["Setpoint_bar"] for c in field.commands if c[1] == "RegulatorCmd"]
+    assert setpoints and max(setpoints) <= 10.0

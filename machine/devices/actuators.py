@@ -48,7 +48,9 @@ class ValveNode(Device):
         name = names.get(msg.arbitration_id)
         if name is None:
             return False
-        d = fieldbus.message(name).decode(msg.data, decode_choices=False)
+        d = self.command(name, msg)
+        if d is None:
+            return True  # addressed to this node, refused (counted)
         now = self.plant.t_ns
         t, late = act_time_ns(int(d["ActTime_us"]), int(d["Mode"]), now)
         if name == "BrakeCmd":
@@ -112,10 +114,11 @@ class FeedNode(Device):
         self.releases: deque[tuple[int, int]] = deque(maxlen=INSPECT_LAST)
 
     def handle(self, msg: can.Message) -> bool:
-        m = fieldbus.message("FeedCmd")
-        if msg.arbitration_id != m.frame_id:
+        if msg.arbitration_id != fieldbus.message("FeedCmd").frame_id:
             return False
-        d = m.decode(msg.data, decode_choices=False)
+        d = self.command("FeedCmd", msg)
+        if d is None:
+            return True
         self.locked = bool(d["Lock"])
         self.last_seq = int(d["Seq"])
         if d["Release"] and not self.locked:
@@ -159,10 +162,11 @@ class WheelNode(Device):
     node = "WHEELS"
 
     def handle(self, msg: can.Message) -> bool:
-        m = fieldbus.message("WheelCmd")
-        if msg.arbitration_id != m.frame_id:
+        if msg.arbitration_id != fieldbus.message("WheelCmd").frame_id:
             return False
-        d = m.decode(msg.data, decode_choices=False)
+        d = self.command("WheelCmd", msg)
+        if d is None:
+            return True
         top = self.plant.machine.pitcher.max_rad_s / RPM
         enable = bool(d["Enable"]) and self.plant.safety_ok  # safe torque off while open
         self.plant.pitcher.set_rpm(min(float(d["UpperRpm"]), top), min(float(d["LowerRpm"]), top),

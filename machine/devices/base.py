@@ -10,9 +10,10 @@ import can
 import numpy as np
 
 from plc import fieldbus
+from plc.packing import layout
 
 from ..plant import Plant, PlantChunk
-from .codec import Codec
+from .codec import Codec, limits
 
 INSPECT_LAST = 256  # records a device keeps for inspection (edges, releases): recent shots'
 
@@ -41,6 +42,8 @@ class Device(ABC):
         self._hb_period_ns = round(heartbeat_s * 1e9)
         self._hb_next = 0
         self._codecs: dict[str, Codec] = {}
+        self.rejected = 0  # command frames for this node it could not act on
+        self.last_rejected = ""  # why the latest was refused, in words
 
     # -- what a session calls -------------------------------------------------------------
     def before(self, t_ns: int) -> None:  # noqa: B027 - a hook most devices leave empty
@@ -77,6 +80,28 @@ class Device(ABC):
         if self._hb is not None:
             rates[self._hb.name] = 1e9 / self._hb_period_ns
         return rates
+
+    def command(self, name: str, msg: can.Message) -> dict[str, float] | None:
+        """The signals of command frame `name`, or None (counted in `rejected`) when its
+        payload is shorter than the DBC's or a value is outside the signal's DBC range.
+
+        A node's firmware refuses such a frame and keeps its last command: it does not act
+        on a garbled one (nor fall over), and the PLC sees from the status that it did not.
+        """
+        lay = layout(name)
+        data = msg.data
+        if len(data) < lay.length:
+            return self._refuse(f"{name} with {len(data)} data bytes ({lay.length} needed)")
+        values = lay.decode(data)
+        for signal, lo, hi, slack in _ranges(name):
+            if not lo - slack <= values[signal] <= hi + slack:
+                return self._refuse(f"{name}.{signal} = {values[signal]:g} "
+                                    f"(allowed {lo:g} to {hi:g})")
+        return values
+
+    def _refuse(self, why: str) -> None:
+        self.rejected += 1
+        self.last_rejected = why
 
     # -- for subclasses -------------------------------------------------------------------
     @abstractmethod
@@ -116,6 +141,19 @@ class Device(ABC):
             state = fieldbus.NMT_BOOT_UP if self._hb_next == 0 else fieldbus.NMT_OPERATIONAL
             self.send(self._hb_next, self._hb.name, {"State": state})
             self._hb_next += self._hb_period_ns
+
+
+_RANGES: dict[str, list[tuple[str, float, float, float]]] = {}
+
+
+def _ranges(name: str) -> list[tuple[str, float, float, float]]:
+    """(signal, minimum, maximum, slack) of each signal of a DBC message (cached); the slack,
+    a millionth of a count, for a raw value at a range end that scales a rounding outside."""
+    if name not in _RANGES:
+        msg = fieldbus.message(name)
+        _RANGES[name] = [(sig.name, *limits(msg, sig.name), 1e-6 * abs(sig.scale))
+                         for sig in msg.signals]
+    return _RANGES[name]
 
 
 def act_time_ns(stamp_us: int, mode: int, now_ns: int) -> tuple[int, bool]:

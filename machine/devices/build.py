@@ -36,10 +36,12 @@ class RegulatorNode(SampledSensor):
     clamped = False
 
     def handle(self, msg: can.Message) -> bool:
-        m = fieldbus.message("RegulatorCmd")
-        if msg.arbitration_id != m.frame_id:
+        if msg.arbitration_id != fieldbus.message("RegulatorCmd").frame_id:
             return False
-        want = float(m.decode(msg.data)["Setpoint_bar"]) * BAR
+        d = self.command("RegulatorCmd", msg)
+        if d is None:
+            return True
+        want = float(d["Setpoint_bar"]) * BAR
         top = self.plant.machine.drive.supply.max_pa_g
         self.clamped = want > top
         self.plant.drive.set_pressure(min(want, top))
@@ -50,10 +52,11 @@ class PositionerNode(SampledSensor):
     """Node POSITIONER: moves the pitcher to the target location and reports its position."""
 
     def handle(self, msg: can.Message) -> bool:
-        m = fieldbus.message("PositionerCmd")
-        if msg.arbitration_id != m.frame_id:
+        if msg.arbitration_id != fieldbus.message("PositionerCmd").frame_id:
             return False
-        d = m.decode(msg.data, decode_choices=False)
+        d = self.command("PositionerCmd", msg)
+        if d is None:
+            return True
         if d["Enable"]:
             self.plant.positioner.move_to(float(d["Target_mm"]) * 1e-3)
         return True
