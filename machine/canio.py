@@ -7,7 +7,6 @@ seconds, `channel` naming the sending node).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Generator
 from pathlib import Path
 from typing import Any
@@ -15,8 +14,8 @@ from typing import Any
 import can
 from can.io.generic import MessageReader
 
+from .atomicfile import replaced_when_done
 from .logread import iter_frames
-from .logtopics import LogError
 
 
 class McapReader(MessageReader):
@@ -41,16 +40,8 @@ def to_can_log(log: Path, out: Path) -> int:
     out = Path(out)
     part = out.with_name(f".{out.stem}.part{out.suffix}")  # python-can goes by the suffix
     n = 0
-    try:
-        with can.Logger(str(part)) as writer:
-            for msg in iter_frames(log):
-                writer.on_message_received(msg)
-                n += 1
-        os.replace(part, out)
-    except OSError as exc:
-        part.unlink(missing_ok=True)
-        raise LogError(f"cannot write {out}: {exc.strerror}") from exc
-    except BaseException:
-        part.unlink(missing_ok=True)
-        raise
+    with replaced_when_done(out, part), can.Logger(str(part)) as writer:
+        for msg in iter_frames(log):
+            writer.on_message_received(msg)
+            n += 1
     return n

@@ -24,6 +24,7 @@ from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, IndexType, Writer
 
 from . import logtopics as lt
+from .atomicfile import replaced_when_done
 from .logscan import Scan, records
 from .logtopics import LogError
 
@@ -101,18 +102,10 @@ def recover(source: Path, out: Path, overwrite: bool = False) -> dict[str, Any]:
     if out.exists() and not overwrite:
         raise LogError(f"{out} already exists: choose another name (or --overwrite)")
     part = out.with_name(out.name + ".part")
-    try:
-        with open(part, "wb") as f:
-            summary = _rebuild(source, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(part, out)
-    except OSError as exc:
-        part.unlink(missing_ok=True)
-        raise LogError(f"cannot write {out}: {exc.strerror}") from exc
-    except BaseException:
-        part.unlink(missing_ok=True)
-        raise
+    with replaced_when_done(out, part), open(part, "wb") as f:
+        summary = _rebuild(source, f)
+        f.flush()
+        os.fsync(f.fileno())
     return summary | {"out": str(out)}
 
 
