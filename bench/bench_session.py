@@ -1,7 +1,8 @@
 """Benchmark: a lockstep session with full MCAP logging.
 
 Prints the real-time factor (simulated seconds per wall second) per shot and for the
-session, where the wall time goes (plant, solver, bus, PLC, log), and the process's
+session, where the wall time goes (plant, solver, bus, PLC, log; the frame codec's share,
+measured apart, lies inside the first and the last two), and the process's
 resident memory every few shots (flat means no leak). One core: NUMBA_NUM_THREADS=1.
 Run: make bench, or .venv/bin/python bench/bench_session.py [SHOTS]; 1000 shots is the
 soak of issue 8 (memory and open files flat, every shot in the log), ~20 min.
@@ -15,12 +16,16 @@ import statistics
 import sys
 import tempfile
 import time
+from itertools import islice
 from pathlib import Path
 
 from machine.calibrate import calibrate, plc_config
 from machine.config import load_machine
+from machine.logread import iter_frames, log_info
 from machine.session import Session, ShotPlan
 from machine.sessionlog import open_session_log
+from plc.fieldbus import database
+from plc.packing import layout
 from solver.ball import load_ball
 from solver.bat import load_bat
 
@@ -33,6 +38,28 @@ def open_fds() -> int:
 def rss_mb() -> float:
     """Peak resident memory of this process so far (MB)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def codec_cost_us(path: Path, most: int = 100_000) -> float:
+    """Median over 5 runs of the time (us) to encode a frame and decode it twice, over the
+    log's first `most` frames that the DBC knows (the session's own mix of frames)."""
+    frames = []
+    for msg in islice(iter_frames(path), most):
+        try:
+            lay = layout(database().get_message_by_frame_id(msg.arbitration_id).name)
+        except KeyError:
+            continue
+        frames.append((lay, bytes(msg.data)))
+    values = [(lay, lay.decode(data)) for lay, data in frames]
+    runs = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for lay, v in values:
+            data = lay.encode(v)
+            lay.decode(data)
+            lay.decode(data)
+        runs.append((time.perf_counter() - t0) / max(1, len(values)) * 1e6)
+    return statistics.median(runs)
 
 
 def main(shots: int = 20) -> None:
@@ -60,13 +87,16 @@ def main(shots: int = 20) -> None:
             timers = s.timers.as_dict()
             frames = s.frames
         size = rec.path.stat().st_size
-        from machine.logread import log_info
-
         logged = log_info(rec.path)["shots"]
+        codec_us = codec_cost_us(rec.path)
     print(f"bench_session: {shots} shots, {sim:.1f} s simulated in {wall:.1f} s wall: "
           f"real-time factor {sim / wall:.2f} (median per shot {statistics.median(rtf):.2f})")
     print("  wall time by part: " + ", ".join(f"{k} {v:.2f} s ({100 * v / wall:.0f} %)"
                                              for k, v in timers.items()))
+    codec_s = codec_us * 1e-6 * frames
+    print(f"  frame codec (measured apart on the log's frames: one encode and two decodes, "
+          f"the PLC's and the log's, a frame): {codec_us:.2f} us a frame, {codec_s:.2f} s "
+          f"({100 * codec_s / wall:.0f} %, inside plant, plc and log above)")
     print(f"  {frames} frames ({frames / sim:.0f} per simulated s), log {size / 1e6:.1f} MB, "
           f"{logged} of {shots} shots in the log")
 
