@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from functools import cache
-from typing import Any
+from typing import Any, NamedTuple
 
 from cantools.database.can import Message
 from cantools.database.conversion import BaseConversion, IdentityConversion, LinearConversion
@@ -29,7 +29,23 @@ from cantools.database.conversion import BaseConversion, IdentityConversion, Lin
 from .fieldbus import message
 
 # How a signal's physical value becomes its raw value (and back), by conversion class.
-_IDENTITY, _LINEAR, _OTHER = 0, 1, 2
+IDENTITY, LINEAR, OTHER = 0, 1, 2
+
+
+class SignalPlan(NamedTuple):
+    """How encode() makes one signal's bits of the frame word (the numbers it is written
+    from): raw = round(value) (IDENTITY) or round((value - offset) / scale) (LINEAR), an
+    OverflowError unless raw_lo <= raw <= raw_hi, then (raw & mask) << start."""
+
+    kind: int
+    scale: float
+    offset: float
+    start: int
+    length: int
+    mask: int
+    raw_lo: int
+    raw_hi: int
+    signed: bool
 
 
 def _numeric(signal: Any) -> BaseConversion:
@@ -42,10 +58,20 @@ def _numeric(signal: Any) -> BaseConversion:
 
 def _kind(conv: BaseConversion) -> int:
     if type(conv) is IdentityConversion and not conv.is_float:
-        return _IDENTITY  # raw = round(value); decoded: the raw int
+        return IDENTITY  # raw = round(value); decoded: the raw int
     if type(conv) is LinearConversion and not conv.is_float:
-        return _LINEAR  # raw = round((value - offset) / scale); decoded: raw * scale + offset
-    return _OTHER  # anything else: cantools' conversion object does it
+        return LINEAR  # raw = round((value - offset) / scale); decoded: raw * scale + offset
+    return OTHER  # anything else: cantools' conversion object does it
+
+
+def signal_plan(signal: Any) -> SignalPlan:
+    """The plan of one integer signal (see SignalPlan)."""
+    conv = _numeric(signal)
+    mask = (1 << signal.length) - 1
+    half = 1 << (signal.length - 1)
+    lo, hi = (-half, half - 1) if signal.is_signed else (0, mask)
+    return SignalPlan(_kind(conv), conv.scale, conv.offset, signal.start, signal.length, mask,
+                      lo, hi, signal.is_signed)
 
 
 def packable(definition: Message) -> bool:
@@ -65,8 +91,8 @@ class FrameLayout:
     numbers, where a loop over a table of signals spent most of its time looking them up.
     """
 
-    __slots__ = ("definition", "name", "frame_id", "length", "fast", "source", "_encode",
-                 "_decode", "_names", "_ranges", "_scope", "_packers")
+    __slots__ = ("definition", "name", "frame_id", "length", "fast", "source", "plans",
+                 "_encode", "_decode", "_names", "_ranges", "_scope", "_packers")
 
     def __init__(self, definition: Message) -> None:
         self.definition = definition
@@ -75,6 +101,8 @@ class FrameLayout:
         self.length = definition.length
         self.fast = packable(definition)
         self.source = _source(definition) if self.fast else ""
+        # each signal's plan by name, what the source is written from (a packable layout's)
+        self.plans = {s.name: signal_plan(s) for s in definition.signals} if self.fast else {}
         scope: dict[str, Any] = {"OverflowError": OverflowError}
         for i, s in enumerate(definition.signals):
             conv = _numeric(s)
@@ -147,17 +175,15 @@ def _source(definition: Message) -> str:
     enc = _encode_lines(definition, lambda name: f"values[{name!r}]")
     dec = []
     for i, s in enumerate(definition.signals):
-        kind = _kind(_numeric(s))
-        mask, start = (1 << s.length) - 1, s.start
-        if s.is_signed:
-            half = 1 << (s.length - 1)
+        p = signal_plan(s)
+        if p.signed:
             raw = f"r{i}"
-            dec += [f"    {raw} = w >> {start} & {mask}",
-                    f"    if {raw} & {half}:", f"        {raw} -= {2 * half}"]
+            dec += [f"    {raw} = w >> {p.start} & {p.mask}",
+                    f"    if {raw} & {-p.raw_lo}:", f"        {raw} -= {p.mask + 1}"]
         else:
-            raw = f"(w >> {start} & {mask})"
-        dec.append(f"    v{i} = " + (raw if kind == _IDENTITY else
-                                     f"{raw} * s{i} + o{i}" if kind == _LINEAR else
+            raw = f"(w >> {p.start} & {p.mask})"
+        dec.append(f"    v{i} = " + (raw if p.kind == IDENTITY else
+                                     f"{raw} * s{i} + o{i}" if p.kind == LINEAR else
                                      f"c{i}.raw_to_scaled({raw}, False)"))
     fields = ", ".join(f"{s.name!r}: v{i}" for i, s in enumerate(definition.signals))
     return "\n".join([*enc, "", "def decode(w):", *dec, f"    return {{{fields}}}", ""])
@@ -173,17 +199,12 @@ def _encode_lines(definition: Message, value: Any) -> list[str]:
     """The lines of encode(values) -> int: value(name) is the expression of a signal's value."""
     lines = ["def encode(values):", "    w = 0"]
     for i, s in enumerate(definition.signals):
-        kind = _kind(_numeric(s))
-        mask, start, v = (1 << s.length) - 1, s.start, value(s.name)
-        lines.append("    raw = " + (f"round({v})" if kind == _IDENTITY else
-                                     f"round(({v} - o{i}) / s{i})" if kind == _LINEAR else
+        p, v = signal_plan(s), value(s.name)
+        lines.append("    raw = " + (f"round({v})" if p.kind == IDENTITY else
+                                     f"round(({v} - o{i}) / s{i})" if p.kind == LINEAR else
                                      f"c{i}.numeric_scaled_to_raw({v})"))
-        if s.is_signed:
-            half = 1 << (s.length - 1)
-            lines += [f"    if not -{half} <= raw < {half}:",
-                      "        raise OverflowError(f'Signed integer value {raw} out of range.')"]
-        else:
-            lines += [f"    if not 0 <= raw <= {mask}:",
-                      "        raise OverflowError(f'Unsigned integer value {raw} out of range.')"]
-        lines.append(f"    w |= (raw & {mask}) << {start}")
+        kind = "Signed" if p.signed else "Unsigned"
+        lines += [f"    if not {p.raw_lo} <= raw <= {p.raw_hi}:",
+                  f"        raise OverflowError(f'{kind} integer value {{raw}} out of range.')",
+                  f"    w |= (raw & {p.mask}) << {p.start}"]
     return [*lines, "    return w"]

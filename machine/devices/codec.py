@@ -54,6 +54,11 @@ class Codec:
         )
         self.seq = 0
 
+    @property
+    def seq_modulus(self) -> int:
+        """Where the frame counter wraps (0: the frame has no Seq, the counter stays 0)."""
+        return self._seq_mod
+
     def next_seq(self) -> int:
         """The frame counter for the next frame (wraps at the DBC maximum)."""
         s = self.seq

@@ -4,9 +4,10 @@ The physical signal comes from the plant's sub-step trace; a second-order Butter
 low-pass at the amplifier's bandwidth runs on that trace; samples are taken on the
 device's own clock (k / f_s), seeded Gaussian noise is added, and the frame goes out one
 latency after its newest sample. Values outside a signal's DBC range are clamped and
-flagged in the frame's saturation bit. The signal chain up to the samples runs in one
-numba call a chunk for all of a rig's sampled sensors (SensorBank, sampling_kernel);
-noise, frames and saturation are here, per sensor.
+flagged in the frame's saturation bit. The signal chain up to the samples, and the frames
+of a sensor whose frame holds only samples, run in one numba call a chunk for all of a
+rig's sampled sensors (SensorBank, sampling_kernel); the frames of a sensor that adds
+other values (`extra`) are made here.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.signal import butter, lfilter_zi
+
+from plc.packing import IDENTITY, LINEAR, FrameLayout
 
 from ..config_devices import AnalogSpec
 from ..plant import Plant, PlantChunk
@@ -65,6 +68,20 @@ class Slot:
 
 
 NOISE_BLOCK = 4096  # normals drawn at a time for each sensor
+KERNEL_BITS = 53  # the longest signal the kernel packs: its plan and raw values are exact floats
+
+
+def kernel_packs(layout: FrameLayout) -> bool:
+    """True when sampling_kernel.pack_signal packs every signal of the frame as it encodes."""
+    return layout.fast and all(p.kind in (IDENTITY, LINEAR) and p.length <= KERNEL_BITS
+                               for p in layout.plans.values())
+
+
+def plan_rows(layout: FrameLayout, names: list[str]) -> np.ndarray:
+    """The kernel's plan (len(names), sampling_kernel.N_PLAN) of these signals of a frame."""
+    rows = [(p.kind, p.scale, p.offset, p.start, p.mask, p.raw_lo, p.raw_hi)
+            for p in (layout.plans[name] for name in names)]
+    return np.array(rows, dtype=float).reshape(-1, sk.N_PLAN)
 
 
 class SensorBank:
@@ -111,11 +128,49 @@ class SensorBank:
             src for sen in self.sensors for src in sen.sources) if src.kind == sk.SRC_CONSTANT]
         self._min_period = int(self.clock[:, sk.CL_PERIOD].min())
         self._out: np.ndarray = np.empty((self.chan.shape[0], 0))
+        self._build_frames()
         self.counts_now: list[int] = []  # this chunk's samples per sensor
         self._summary = np.zeros(2, dtype=np.int64)  # earliest next sample, furthest cursor
         self._min_next, self._max_cursor = 0, 0
         self._max_channels = int(self.clock[:, sk.CL_CHANNELS].max())
         self._ready = True
+
+    def _build_frames(self) -> None:
+        """The kernel's frame plan of the sensors it frames (SampledSensor.framed)."""
+        self.frame = np.zeros((len(self.sensors), sk.N_FRAME), dtype=np.int64)
+        self.frame[:, sk.FR_SEQ] = -1
+        slots: list[list[float]] = []
+        plans: list[np.ndarray] = []
+        self.plan_names: list[str] = []  # plan row -> "Frame.Signal", for errors
+        for i, sen in enumerate(self.sensors):
+            self.frame[i, sk.FR_ROW0] = sen.rows[0]
+            if not sen.framed:
+                continue
+            codec = sen.codec(sen.frame_name)
+            lay = codec.layout
+            names = [sig.name for sig in lay.definition.signals]
+            row = {name: len(self.plan_names) + j for j, name in enumerate(names)}
+            plans.append(plan_rows(lay, names))
+            self.plan_names += [f"{lay.name}.{name}" for name in names]
+            self.frame[i, [sk.FR_PER, sk.FR_SEQ, sk.FR_SEQ_MOD, sk.FR_LATENCY, sk.FR_SLOT0,
+                           sk.FR_SLOTS, sk.FR_SEQ_NEXT]] = (
+                sen.per_frame, row.get("Seq", -1), codec.seq_modulus, sen.latency_ns,
+                len(slots), len(sen.slots), codec.seq)
+            slots += [[sen.rows[0] + s.channel, s.sample, *limits(lay.definition, s.signal),
+                       row[s.signal], row[s.sat]] for s in sen.slots]
+        self.slots = np.array(slots, dtype=float).reshape(-1, sk.N_SLOT)
+        self.plan = np.concatenate([np.empty((0, sk.N_PLAN)), *plans])
+        per = max([sen.per_frame for sen in self.sensors if sen.framed], default=1)
+        self.held = np.zeros((self.chan.shape[0], per))  # samples short of a frame
+        self._frames_room(0)
+        self.frames_now: list[int] = []  # this chunk's frames per sensor (framed here)
+        self.seqs: list[int] = []  # each sensor's next Seq after them
+
+    def _frames_room(self, most: int) -> None:
+        """Room for `most` frames of each sensor: their words and ready times (ns)."""
+        self._words = np.empty((len(self.sensors), most), dtype=np.int64)  # the kernel's
+        self.words = self._words.view(np.uint64)  # the same bits, bit 63 not a sign
+        self.ready = np.empty((len(self.sensors), most), dtype=np.int64)
 
     def _draw_noise(self, most: int) -> None:
         """Refill the streams: each its unread rest, then fresh normals, to one width with
@@ -139,15 +194,22 @@ class SensorBank:
             self.values[k] = value()
         # no sensor takes more samples than the earliest clock ticks up to the chunk's end
         most = max(0, (chunk.t1_ns - self._min_next) // self._min_period + 1)
-        if self._out.shape[1] < most:
+        if self._out.shape[1] < most:  # a frame a sample at most
             self._out = np.empty((self.chan.shape[0], most))
+            self._frames_room(most)
         self.out = self._out
         if self._max_cursor + self._max_channels * most > self.noise.shape[1]:
             self._draw_noise(most)
-        sk.sample_chunk(chunk.drive.rows, chunk.pitcher.rows, chunk.drive.t_ns,
-                        int(chunk.t0_ns), self.chan, self.values, self.filt, self.state,
-                        self.clock, self.noise, self.counts, self.out, self._summary)
+        err = sk.sample_chunk(chunk.drive.rows, chunk.pitcher.rows, chunk.drive.t_ns,
+                              int(chunk.t0_ns), self.chan, self.values, self.filt, self.state,
+                              self.clock, self.noise, self.counts, self.out, self._summary,
+                              self.frame, self.slots, self.plan, self.held, self._words,
+                              self.ready)
+        if err:  # as the encoder raises (a value within its DBC range never does this)
+            raise OverflowError(f"{self.plan_names[err - 1]}: raw value out of its bits")
         self.counts_now = self.counts.tolist()
+        self.frames_now = self.frame[:, sk.FR_FRAMES].tolist()
+        self.seqs = self.frame[:, sk.FR_SEQ_NEXT].tolist()
         self.firsts = self.clock[:, sk.CL_FIRST].tolist()
         self._min_next, self._max_cursor = self._summary.tolist()
 
@@ -185,6 +247,8 @@ class SampledSensor(Device):
                        for s in slots]
         self._pack = None  # the frame's packer, made at the first frame (knowing extra's keys)
         self._extra_keys: tuple[str, ...] = ()
+        # frames of samples only are made in the bank's kernel; with extra values, in _emit
+        self.framed = extra is None and kernel_packs(codec.layout)
 
     def _observe(self, chunk: PlantChunk) -> None:
         if chunk.t1_ns == chunk.t0_ns:
@@ -194,6 +258,9 @@ class SampledSensor(Device):
             bank.run(chunk)
         m = bank.counts_now[self._index]
         if m == 0:
+            return
+        if self.framed:
+            self._send_framed(bank)
             return
         vals = bank.out[self.rows[0]:self.rows[1], :m]  # with their noise
         nxt = bank.firsts[self._index]
@@ -206,6 +273,17 @@ class SampledSensor(Device):
             j = (f + 1) * per - held - 1
             self._emit(nxt + j * self.period_ns, samples[f * per:(f + 1) * per])
         self._buf = samples[full * per:]
+
+    def _send_framed(self, bank: SensorBank) -> None:
+        """Queue the frames the kernel made of this chunk's samples."""
+        i = self._index
+        n = bank.frames_now[i]
+        if n == 0:
+            return
+        codec, length = self._codec, self._codec.layout.length
+        codec.seq = bank.seqs[i]  # the kernel counted the frames on
+        for word, t in zip(bank.words[i, :n].tolist(), bank.ready[i, :n].tolist(), strict=True):
+            self.send_data(codec, t, word.to_bytes(length, "little"))
 
     def _emit(self, t_last_ns: int, samples: list[list[float]]) -> None:
         codec = self._codec

@@ -6,12 +6,19 @@ chunk, each costing more than its arithmetic): the physical signal from the plan
 the amplifier's biquad (filter_kernel.biquad), and the samples on the sensor's own clock
 by linear interpolation with np.interp's arithmetic, so the samples are the same to the bit.
 error_model="numpy" also divides as np.interp does (by zero to inf, no exception).
+
+It also makes the frames of the sensors whose frames are all samples (frame_samples): per
+frame samples, clamped, flagged, counted and packed into the frame's word as
+plc.packing's encoder packs them (np.rint rounds half to even, as Python's round() does):
+in Python, a frame at a time, that was ~3 us a frame at ~3300 frames per simulated second.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from plc.packing import IDENTITY
 
 from .filter_kernel import biquad
 
@@ -26,6 +33,19 @@ N_STATE = 3
 # channels, where its noise stream stands, and this chunk's first sample time
 CL_NEXT, CL_PERIOD, CL_T_PREV, CL_STARTED, CL_CHANNELS, CL_CURSOR, CL_FIRST = range(7)
 N_CLOCK = 7
+# frame[s]: how a sensor's samples become frames here (FR_PER 0: not here, in Python): its
+# first channel row, its Seq signal's plan row (-1: none) and modulus, the latency (ns), its
+# slots; its state: samples held over to the next chunk, the next Seq, this chunk's frames
+(FR_PER, FR_ROW0, FR_SEQ, FR_SEQ_MOD, FR_LATENCY, FR_SLOT0, FR_SLOTS, FR_HELD, FR_SEQ_NEXT,
+ FR_FRAMES) = range(10)
+N_FRAME = 10
+# slots[i]: one sample of a frame: its channel's row, its place in the frame, the value
+# signal's DBC range, and the plan rows of the value signal and of its saturation flag
+SL_ROW, SL_SAMPLE, SL_LO, SL_HI, SL_VALUE, SL_SAT = range(6)
+N_SLOT = 6
+# plan[p]: how a signal's value becomes its bits (plc.packing.SignalPlan; exact in float64)
+PL_KIND, PL_SCALE, PL_OFFSET, PL_START, PL_MASK, PL_RAW_LO, PL_RAW_HI = range(7)
+N_PLAN = 7
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -51,11 +71,91 @@ def interp_at(x: float, xp: np.ndarray, fp: np.ndarray) -> float:
 
 
 @njit(cache=True, error_model="numpy")
+def pack_signal(plan: np.ndarray, p: int, value: float) -> tuple[int, bool]:
+    """Signal p's bits of the frame word (int64, bit 63 the sign bit) for a physical value,
+    and whether its raw value fits its bits (else the encoder raises OverflowError)."""
+    if plan[p, PL_KIND] == IDENTITY:
+        r = np.rint(value)
+    else:
+        r = np.rint((value - plan[p, PL_OFFSET]) / plan[p, PL_SCALE])
+    if not plan[p, PL_RAW_LO] <= r <= plan[p, PL_RAW_HI]:  # NaN too
+        return 0, False
+    return (np.int64(r) & np.int64(plan[p, PL_MASK])) << np.int64(plan[p, PL_START]), True
+
+
+@njit(cache=True, error_model="numpy")
+def frame_samples(s: int, m: int, out: np.ndarray, clock: np.ndarray, frame: np.ndarray,
+                  slots: np.ndarray, plan: np.ndarray, held: np.ndarray, words: np.ndarray,
+                  ready: np.ndarray) -> int:
+    """Sensor s's frames of its held samples and this chunk's m (out[k, :m], the first at
+    clock[s, CL_NEXT]): 0, or 1 + the plan row of a raw value that did not fit.
+
+    Every FR_PER samples make a frame, ready one latency after its newest sample: its word
+    (int64 bits of the little-endian payload) into words[s, f], that time (ns) into
+    ready[s, f], the count into frame[s, FR_FRAMES]. A slot's value outside its DBC range
+    is clamped and flagged, NaN reads at the bottom of the range, flagged (codec.clamp);
+    the Seq counts on, wrapping at its modulus (Codec.next_seq). The samples left over go
+    to held (C, at least FR_PER - 1) for the next chunk.
+    """
+    per = frame[s, FR_PER]
+    n_held = frame[s, FR_HELD]
+    full = (n_held + m) // per
+    seq_row = frame[s, FR_SEQ]
+    s0 = frame[s, FR_SLOT0]
+    for f in range(full):
+        w = np.int64(0)
+        if seq_row >= 0:
+            bits, ok = pack_signal(plan, seq_row, float(frame[s, FR_SEQ_NEXT]))
+            if not ok:
+                return 1 + seq_row
+            w |= bits
+            mod = frame[s, FR_SEQ_MOD]
+            frame[s, FR_SEQ_NEXT] = (frame[s, FR_SEQ_NEXT] + 1) % mod if mod else 0
+        for i in range(s0, s0 + frame[s, FR_SLOTS]):
+            k = int(slots[i, SL_ROW])
+            q = f * per + int(slots[i, SL_SAMPLE])
+            v = held[k, q] if q < n_held else out[k, q - n_held]
+            lo, hi = slots[i, SL_LO], slots[i, SL_HI]
+            flag = 1.0
+            if v < lo:
+                v = lo
+            elif v > hi:
+                v = hi
+            elif v != v:  # NaN: a broken sensor reads at the bottom of its range
+                v = lo
+            else:
+                flag = 0.0
+            p = int(slots[i, SL_VALUE])
+            bits, ok = pack_signal(plan, p, v)
+            if not ok:
+                return 1 + p
+            p = int(slots[i, SL_SAT])
+            flag_bits, ok = pack_signal(plan, p, flag)
+            if not ok:
+                return 1 + p
+            w |= bits | flag_bits
+        words[s, f] = w
+        newest = (f + 1) * per - n_held - 1  # this chunk's sample the frame ends with
+        ready[s, f] = clock[s, CL_NEXT] + newest * clock[s, CL_PERIOD] + frame[s, FR_LATENCY]
+    frame[s, FR_FRAMES] = full
+    k0 = frame[s, FR_ROW0]
+    for q in range(full * per, n_held + m):  # from held only when no frame was made
+        for k in range(k0, k0 + clock[s, CL_CHANNELS]):
+            held[k, q - full * per] = held[k, q] if q < n_held else out[k, q - n_held]
+    frame[s, FR_HELD] = n_held + m - full * per
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
 def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
                  chan: np.ndarray, values: np.ndarray, filt: np.ndarray, state: np.ndarray,
                  clock: np.ndarray, noise: np.ndarray, counts: np.ndarray,
-                 out: np.ndarray, summary: np.ndarray) -> None:
-    """Condition every channel over the chunk and take the samples that fall in it.
+                 out: np.ndarray, summary: np.ndarray, frame: np.ndarray, slots: np.ndarray,
+                 plan: np.ndarray, held: np.ndarray, words: np.ndarray,
+                 ready: np.ndarray) -> int:
+    """Condition every channel over the chunk, take the samples that fall in it and make
+    the frames of the sensors framed here: 0, or frame_samples' error (the bank is then
+    left half-way through the chunk: the caller fails).
 
     drive (n, drive_kernel.N_TRACE), pitcher (n, pitcher_kernel.N_TRACE): the chunk's
     traces at the sub-step end times t (n,) int64 ns; t0: the chunk's start (ns).
@@ -70,6 +170,9 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
     sensor of C channels and m samples, the next C m of them, channel after channel, as
     one draw of shape (C, m) would give). The caller keeps C m of them ahead of the cursor.
     summary (2,) int64: the earliest next sample time and the furthest noise cursor, after.
+    frame (S, N_FRAME) int64, slots (T, N_SLOT), plan (P, N_PLAN), held (C, >= FR_PER - 1),
+    words and ready (S, >= out's width) int64: frame_samples', for each sensor with
+    frame[s, FR_PER] > 0.
     """
     n = t.shape[0]
     last = t[n - 1]
@@ -121,6 +224,11 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
         for j in range(m):
             out[k, j] = interp_at(float(nxt + j * period), tt, yy) + rms * noise[s, at + j]
         state[k, ST_Y] = y[n - 1]
+    for s in range(clock.shape[0]):
+        if frame[s, FR_PER] > 0:
+            err = frame_samples(s, counts[s], out, clock, frame, slots, plan, held, words, ready)
+            if err:
+                return err
     summary[0] = clock[0, CL_NEXT] + counts[0] * clock[0, CL_PERIOD]
     summary[1] = 0
     for s in range(clock.shape[0]):
@@ -132,3 +240,4 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
         clock[s, CL_STARTED] = 1
         summary[0] = min(summary[0], clock[s, CL_NEXT])
         summary[1] = max(summary[1], clock[s, CL_CURSOR])
+    return 0
