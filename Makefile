@@ -24,7 +24,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
 	for b in bench/bench_*.py; do [ -e "$$b" ] || continue; $(BIN)/python "$$b" || exit 1; done
-	@echo "soak: 1000 shots in one session (about 20 minutes)"
+	@echo "soak: 1000 shots in one session (about 10 minutes)"
 	$(BIN)/python bench/bench_session.py 1000
 
 lint: $(STAMP)

@@ -5,7 +5,7 @@ session, where the wall time goes (plant, solver, bus, PLC, log; the frame codec
 measured apart, lies inside the first and the last two), and the process's
 resident memory every few shots (flat means no leak). One core: NUMBA_NUM_THREADS=1.
 Run: make bench, or .venv/bin/python bench/bench_session.py [SHOTS]; 1000 shots is the
-soak of issue 8 (memory and open files flat, every shot in the log), ~20 min.
+soak of issue 8 (memory and open files flat, every shot in the log), ~10 min.
 """
 
 from __future__ import annotations
@@ -71,6 +71,7 @@ def main(shots: int = 20) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         rec = open_session_log(Path(tmp), meta, bat, ball, machine, cfg)
         rtf = []
+        valid = 0
         wall0 = time.perf_counter()
         with rec, Session(machine, bat, ball, cfg, seed=0, on_frame=rec.can_frame) as s:
             rec.attach_session(s)
@@ -78,6 +79,7 @@ def main(shots: int = 20) -> None:
                 t0, w0 = s.t_ns, time.perf_counter()
                 o = s.shot(i + 1, ShotPlan(650.0 + 50.0 * (i % 3), 22.0, 27.0))
                 rec.shot(s, o)
+                valid += o.as_dict()["valid"]
                 rtf.append((s.t_ns - t0) * 1e-9 / (time.perf_counter() - w0))
                 if (i + 1) % max(1, shots // 10) == 0:
                     print(f"  shot {i + 1:4d}: real-time factor {rtf[-1]:5.2f}, "
@@ -98,7 +100,8 @@ def main(shots: int = 20) -> None:
           f"the PLC's and the log's, a frame): {codec_us:.2f} us a frame, {codec_s:.2f} s "
           f"({100 * codec_s / wall:.0f} %, inside plant, plc and log above)")
     print(f"  {frames} frames ({frames / sim:.0f} per simulated s), log {size / 1e6:.1f} MB, "
-          f"{logged} of {shots} shots in the log")
+          f"{logged} of {shots} shots in the log, {valid} valid "
+          f"(feed reloaded {len(s.notes)} times)")
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ from solver.ball import Ball
 from solver.bat import Bat
 
 from .config import MachineConfig
+from .devices.actuators import FeedNode
 from .faults import Fault, FaultInjector
 from .impact import Hit, find_contact, resolve_hit
 from .rig import Rig
@@ -101,8 +102,13 @@ class Session:
     def __init__(self, machine: MachineConfig, bat: Bat, ball: Ball, cfg: PlcConfig,
                  seed: int = 0, mesh: str = "coarse", interface: str = "lockstep",
                  on_frame: Callable[[int, can.Message, str], None] | None = None,
-                 limits: Limits | None = None, faults: list[Fault] | None = None) -> None:
+                 limits: Limits | None = None, faults: list[Fault] | None = None,
+                 reload_feed: bool = True) -> None:
         self.machine, self.bat, self.ball, self.cfg = machine, bat, ball, cfg
+        # The operator refills an empty magazine before the next shot, as a lab does; off,
+        # the PLC meets the empty feed (Fault.NO_BALL).
+        self.reload_feed = reload_feed
+        self.notes: list[tuple[int, str]] = []  # (t_ns, text): what the operator did
         self.mesh = mesh
         self.rig = Rig(machine, bat, seed)
         self.db = database()
@@ -247,6 +253,10 @@ class Session:
             self.host.command(self.t_ns, Command.START, Mode.HOME)
             self.run_until(lambda: self.program.state is State.IDLE
                            and self.program.sup.level("home"), 10_000_000_000)
+        feed = self.feed
+        if self.reload_feed and feed.balls == 0 and mode is not Mode.DRY_SWING:
+            added = feed.load()
+            self.notes.append((self.t_ns, f"operator: feed magazine reloaded ({added} balls)"))
         start = self.t_ns
         n_events = len(self.program.events)
         self.hits.clear()  # a BatImpact's histories are large: only this shot's are kept
@@ -269,6 +279,11 @@ class Session:
         hit = self.hits[0] if self.hits else None
         return ShotOutcome(shot_id, plan, self.host.report(shot_id), hit, start, self.t_ns,
                            aborted, states)
+
+    @property
+    def feed(self) -> FeedNode:
+        """The ball feed's node (its magazine)."""
+        return next(d for d in self.rig.devices if isinstance(d, FeedNode))
 
     # --------------------------------------------------------------- closing
     def close(self) -> None:

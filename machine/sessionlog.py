@@ -45,6 +45,7 @@ class SessionRecorder:
         self._session: Any = None
         self._events = 0
         self._notes = 0
+        self._operator = 0
 
     def attach_session(self, session: Any) -> None:
         """Follow this session's PLC events (logged once a step, after its frames)."""
@@ -71,12 +72,16 @@ class SessionRecorder:
                 self.log.bat_state(t_ns, a, w, self._torque)
 
     def events(self, t_ns: int) -> None:
-        """Log the PLC's events and the injected faults' notes since the last step."""
+        """Log what happened since the last step: PLC events, fault and operator notes."""
         s = self._session
         if len(s.faults.notes) > self._notes:
             for t_ev, text in s.faults.notes[self._notes:]:
                 self.log.plc_event(t_ev, text, 3, name="fault")
             self._notes = len(s.faults.notes)
+        if len(s.notes) > self._operator:
+            for t_ev, text in s.notes[self._operator:]:
+                self.log.plc_event(t_ev, text, 2, name="operator")
+            self._operator = len(s.notes)
         if len(s.program.events) > self._events:
             for t_ev, text in s.program.events[self._events:]:
                 level = 4 if "ABORTING" in text or "refused" in text else 2

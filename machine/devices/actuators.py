@@ -104,6 +104,7 @@ class FeedNode(Device):
         super().__init__(plant, rng, bitrate, heartbeat_s)
         self.period_ns = round(1e9 / spec.status_hz)
         self._next = 0
+        self.capacity = spec.balls  # the magazine's
         self.balls = spec.balls
         self.locked = False
         self.late = False
@@ -127,6 +128,13 @@ class FeedNode(Device):
             self._pending.sort()
         self._status(self.plant.t_ns + STATUS_LATENCY_NS)
         return True
+
+    def load(self) -> int:
+        """Fill the magazine, as the operator does from the catch net; the balls put in."""
+        added = max(0, self.capacity - self.balls)
+        self.balls += added
+        self._status(self.plant.t_ns + STATUS_LATENCY_NS)  # its ball-ready switch, at once
+        return added
 
     def before(self, t_ns: int) -> None:
         while self._pending and self._pending[0][0] < t_ns:

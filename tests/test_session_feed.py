@@ -1,0 +1,51 @@
+"""The ball feed's magazine over a long session: the operator reloads it, or the PLC stops."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from machine.calibrate import calibrate, plc_config
+from machine.config import load_machine
+from machine.logread import iter_messages
+from machine.logtopics import PLC_LOG
+from machine.session import Session, ShotPlan
+from machine.sessionlog import open_session_log
+from solver.ball import load_ball
+from solver.bat import load_bat
+
+BAT = load_bat("ash")
+BALL = load_ball("traditional")
+MAGAZINE = 2  # balls: a small magazine, so that three shots empty it
+
+
+def _three_shots(tmp_path: Path, reload_feed: bool):
+    machine = load_machine()
+    cfg = plc_config(calibrate(machine, BAT), machine, BAT)
+    meta = {"bat": "ash", "ball": "traditional", "machine": "default", "seed": "0"}
+    rec = open_session_log(tmp_path, meta, BAT, BALL, machine, cfg)
+    with rec, Session(machine, BAT, BALL, cfg, seed=0, on_frame=rec.can_frame,
+                      reload_feed=reload_feed) as s:
+        rec.attach_session(s)
+        s.feed.capacity = s.feed.balls = MAGAZINE
+        outcomes = []
+        for i in range(3):
+            outcomes.append(s.shot(i + 1, ShotPlan(700.0, 22.0, 27.0)))
+            rec.shot(s, outcomes[-1])
+        used, notes = s.host.balls_used, list(s.notes)
+    return rec.path, outcomes, used, notes
+
+
+def test_the_operator_reloads_an_empty_magazine(tmp_path: Path) -> None:
+    path, outcomes, used, notes = _three_shots(tmp_path, reload_feed=True)
+    assert [o.as_dict()["valid"] for o in outcomes] == [True, True, True]
+    assert used == 3  # the balls count on across the reload
+    assert [text for _, text in notes] == [f"operator: feed magazine reloaded ({MAGAZINE} balls)"]
+    logged = [body for _, _, body in iter_messages(path, [PLC_LOG])
+              if "magazine reloaded" in body["message"]]
+    assert len(logged) == 1 and logged[0]["name"] == "operator"
+
+
+def test_without_reload_the_plc_meets_the_empty_feed(tmp_path: Path) -> None:
+    _, outcomes, used, notes = _three_shots(tmp_path, reload_feed=False)
+    assert [o.as_dict()["valid"] for o in outcomes[:2]] == [True, True]
+    assert outcomes[2].as_dict()["reason"] == "aborted: NO_BALL" and notes == [] and used == 2
