@@ -16,6 +16,7 @@ import statistics
 import sys
 import tempfile
 import time
+from collections import Counter
 from itertools import islice
 from pathlib import Path
 
@@ -71,7 +72,7 @@ def main(shots: int = 20) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         rec = open_session_log(Path(tmp), meta, bat, ball, machine, cfg)
         rtf = []
-        valid = 0
+        invalid: Counter[str] = Counter()  # reason -> shots
         wall0 = time.perf_counter()
         with rec, Session(machine, bat, ball, cfg, seed=0, on_frame=rec.can_frame) as s:
             rec.attach_session(s)
@@ -79,7 +80,9 @@ def main(shots: int = 20) -> None:
                 t0, w0 = s.t_ns, time.perf_counter()
                 o = s.shot(i + 1, ShotPlan(650.0 + 50.0 * (i % 3), 22.0, 27.0))
                 rec.shot(s, o)
-                valid += o.as_dict()["valid"]
+                d = o.as_dict()
+                if not d["valid"]:
+                    invalid[d["reason"]] += 1
                 rtf.append((s.t_ns - t0) * 1e-9 / (time.perf_counter() - w0))
                 if (i + 1) % max(1, shots // 10) == 0:
                     print(f"  shot {i + 1:4d}: real-time factor {rtf[-1]:5.2f}, "
@@ -100,8 +103,10 @@ def main(shots: int = 20) -> None:
           f"the PLC's and the log's, a frame): {codec_us:.2f} us a frame, {codec_s:.2f} s "
           f"({100 * codec_s / wall:.0f} %, inside plant, plc and log above)")
     print(f"  {frames} frames ({frames / sim:.0f} per simulated s), log {size / 1e6:.1f} MB, "
-          f"{logged} of {shots} shots in the log, {valid} valid "
+          f"{logged} of {shots} shots in the log, {shots - sum(invalid.values())} valid "
           f"(feed reloaded {len(s.notes)} times)")
+    if invalid:
+        print("  not valid: " + ", ".join(f"{n} x {why}" for why, n in invalid.most_common()))
 
 
 if __name__ == "__main__":
