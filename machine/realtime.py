@@ -99,7 +99,7 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
                 stats.commands_in += int(rig.handle(msg))
         stats.steps += 1
     stats.commands_refused = rig.rejected
-    stats.last_refused = next((d.last_rejected for d in rig.devices if d.last_rejected), "")
+    stats.last_refused = rig.last_rejected
     return stats
 
 

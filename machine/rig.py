@@ -31,6 +31,7 @@ class Rig:
         self.plant = Plant(machine, bat, device_rng(seed, "plant"), pressure_pa_g, rpm,
                            location_m, dt_ns)
         self.devices: list[Device] = build_devices(self.plant, machine, seed)
+        self.last_rejected = ""  # why the latest refused command frame was refused
         # One outbox for all: a heap in (time, identifier, device) order, what sorting every
         # device's frames gave
         self._outbox: list = []
@@ -82,7 +83,13 @@ class Rig:
         Error and remote frames carry no command: no device takes them."""
         if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id:
             return False
-        return any(d.handle(msg) for d in self.devices)
+        for d in self.devices:
+            refused = d.rejected
+            if d.handle(msg):
+                if d.rejected > refused:
+                    self.last_rejected = d.last_rejected
+                return True
+        return False
 
     @property
     def rejected(self) -> int:

@@ -217,9 +217,14 @@ class Session:
         k, n = 0, len(pending)
         while k < n and pending[k][0] <= t_ns:
             k += 1
-        for t, _, msg, sender in pending[:k]:
-            on_frame(t, msg, sender)
-        del pending[:k]
+        i = 0
+        try:
+            while i < k:  # each frame handed over once, even if the log is interrupted
+                t, _, msg, sender = pending[i]
+                i += 1
+                on_frame(t, msg, sender)
+        finally:
+            del pending[:i]
         return time.perf_counter() - l0
 
     def run_until(self, done: Callable[[], bool], timeout_ns: int) -> bool:
@@ -254,7 +259,8 @@ class Session:
             self.run_until(lambda: self.program.state is State.IDLE
                            and self.program.sup.level("home"), 10_000_000_000)
         feed = self.feed
-        if self.reload_feed and feed.balls == 0 and mode is not Mode.DRY_SWING:
+        if (self.reload_feed and feed is not None and feed.balls == 0 and feed.capacity > 0
+                and mode is not Mode.DRY_SWING):
             added = feed.load()
             self.notes.append((self.t_ns, f"operator: feed magazine reloaded ({added} balls)"))
         start = self.t_ns
@@ -281,18 +287,22 @@ class Session:
                            aborted, states)
 
     @property
-    def feed(self) -> FeedNode:
-        """The ball feed's node (its magazine)."""
-        return next(d for d in self.rig.devices if isinstance(d, FeedNode))
+    def feed(self) -> FeedNode | None:
+        """The ball feed's node (its magazine); None on a machine without one."""
+        return next((d for d in self.rig.devices if isinstance(d, FeedNode)), None)
 
     # --------------------------------------------------------------- closing
     def close(self) -> None:
         """Shut every bus down (idempotent)."""
         if not self._closed:
             self._closed = True
-            self._log_until(1 << 62)
-            for b in self._buses:
-                b.shutdown()
+            try:  # the frames still in flight, then what the last step did (if interrupted)
+                self._log_until(1 << 62)
+                for hook in self.after_step:
+                    hook(self.t_ns)
+            finally:
+                for b in self._buses:
+                    b.shutdown()
 
     def __enter__(self) -> Session:
         return self

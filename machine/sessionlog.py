@@ -49,8 +49,9 @@ class SessionRecorder:
 
     def attach_session(self, session: Any) -> None:
         """Follow this session's PLC events (logged once a step, after its frames)."""
-        self._session = session
-        session.after_step.append(self.events)
+        if self._session is not session:
+            self._session = session
+            session.after_step.append(self.events)
 
     def can_frame(self, t_ns: int, msg: can.Message, sender: str) -> None:
         """Log one frame (and what follows from it)."""
@@ -74,22 +75,26 @@ class SessionRecorder:
     def events(self, t_ns: int) -> None:
         """Log what happened since the last step: PLC events, fault and operator notes."""
         s = self._session
-        if len(s.faults.notes) > self._notes:
-            for t_ev, text in s.faults.notes[self._notes:]:
-                self.log.plc_event(t_ev, text, 3, name="fault")
-            self._notes = len(s.faults.notes)
-        if len(s.notes) > self._operator:
-            for t_ev, text in s.notes[self._operator:]:
-                self.log.plc_event(t_ev, text, 2, name="operator")
-            self._operator = len(s.notes)
-        if len(s.program.events) > self._events:
-            for t_ev, text in s.program.events[self._events:]:
-                level = 4 if "ABORTING" in text or "refused" in text else 2
-                self.log.plc_event(t_ev, text, level)
-                if "->" in text:
-                    state = text.split("->", 1)[1].split(":")[0].strip()
-                    self.log.plc_state(t_ev, state, s.program.fault.name)
-            self._events = len(s.program.events)
+        if self.log.closed:
+            return  # the recorder was closed before its session
+        # Each counter moves on before its record is written: an interrupted call leaves
+        # nothing to write twice.
+        while self._notes < len(s.faults.notes):
+            t_ev, text = s.faults.notes[self._notes]
+            self._notes += 1
+            self.log.plc_event(t_ev, text, 3, name="fault")
+        while self._operator < len(s.notes):
+            t_ev, text = s.notes[self._operator]
+            self._operator += 1
+            self.log.plc_event(t_ev, text, 2, name="operator")
+        while self._events < len(s.program.events):
+            t_ev, text = s.program.events[self._events]
+            self._events += 1
+            level = 4 if "ABORTING" in text or "refused" in text else 2
+            self.log.plc_event(t_ev, text, level)
+            if "->" in text:
+                state = text.split("->", 1)[1].split(":")[0].strip()
+                self.log.plc_state(t_ev, state, s.program.fault.name)
 
     def shot(self, session: Any, outcome: Any) -> None:
         """Log one finished shot (request, report, solver) and flush its chunk."""

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from machine import drive_kernel as k
+from machine import logtopics as lt
 from machine.calibrate import calibrate, plc_config
 from machine.config import load_machine
 from machine.logread import iter_messages, iter_timed_frames, log_info
@@ -181,3 +182,39 @@ def test_bad_session_input(capsys, tmp_path, change, fragment) -> None:
     argv = ["session"] + [x for kv in args.items() for x in kv]
     assert_user_error(*run(capsys, *argv), fragment)
     assert list(tmp_path.iterdir()) == []  # no log left that looks complete (none at all)
+
+
+def _interrupted_session(log_dir: Path, interrupt) -> tuple[Path, Session]:
+    """Step a logged session until interrupt(session, frames seen) says to press Ctrl-C
+    inside the log's frame hook (where sigint_deferred re-raises a held Ctrl-C)."""
+    machine = load_machine()
+    cfg = plc_config(calibrate(machine, BAT), machine, BAT)
+    meta = {"bat": "ash", "ball": "traditional", "machine": "default", "seed": "0"}
+    rec = open_session_log(log_dir, meta, BAT, BALL, machine, cfg)
+    seen, fired = [0], []
+    with pytest.raises(KeyboardInterrupt), rec, Session(machine, BAT, BALL, cfg, seed=0) as s:
+        def on_frame(t, msg, sender) -> None:
+            rec.can_frame(t, msg, sender)
+            seen[0] += 1
+            if not fired and interrupt(s, seen[0]):
+                fired.append(seen[0])  # once: the session's close logs on
+                raise KeyboardInterrupt
+        s.on_frame = on_frame
+        rec.attach_session(s)
+        s.shot(1, ShotPlan(700.0, 22.0, 27.0))
+    return rec.path, s
+
+
+def test_an_interrupted_log_holds_each_frame_once(tmp_path: Path) -> None:
+    path, _ = _interrupted_session(tmp_path, lambda s, n: n == 2000)
+    frames = [(t, m.arbitration_id, bytes(m.data)) for t, m in iter_timed_frames(path)]
+    assert len(frames) > 2000 and len(set(frames)) == len(frames)  # the rest closed in, none twice
+    assert all(a[0] <= b[0] for a, b in zip(frames, frames[1:], strict=False))
+
+
+def test_an_interrupted_log_holds_the_last_steps_events(tmp_path: Path) -> None:
+    # Ctrl-C while the frames of the step whose scan made the first state change are
+    # logged: that step's events still reach the log when the session closes.
+    path, s = _interrupted_session(tmp_path, lambda s, n: len(s.program.events) > 0)
+    logged = [b["message"] for _, _, b in iter_messages(path, [lt.PLC_LOG]) if b["name"] == "plc"]
+    assert logged and logged == [text for _, text in s.program.events]
