@@ -41,10 +41,13 @@ def _bus_options(fn):
 @click.option("--epoch-ns", type=int, default=None, help=EPOCH_HELP)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--fault", "faults", multiple=True, help="Inject a fault (see `session`).")
+@click.option("--reload-feed/--no-reload-feed", default=True, show_default=True,
+              help="The operator keeps the ball magazine filled (off: it runs dry).")
 @click.option("--json", "as_json", is_flag=True, help="Print the run's figures as JSON.")
 def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str,
                 ball_name: str, machine_name: str, duration: float, epoch_ns: int | None,
-                seed: int, faults: tuple[str, ...], as_json: bool) -> None:
+                seed: int, faults: tuple[str, ...], as_json: bool,
+                reload_feed: bool = True) -> None:
     """Run the emulated machine's field devices in real time on a CAN bus."""
     m, bat, ball = load_machine(machine_name), load_bat(bat_name), load_ball(ball_name)
     injected = [parse_fault(f) for f in faults]
@@ -53,7 +56,7 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
     try:
         stats = run_machine(m, bat, ball, bus, epoch_ns or time.monotonic_ns(), duration,
-                            seed, faults=injected, stop=stop)
+                            seed, faults=injected, stop=stop, reload_feed=reload_feed)
     finally:
         signal.signal(signal.SIGINT, previous)
         bus.shutdown()

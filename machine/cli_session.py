@@ -82,13 +82,16 @@ def check_request(machine: Any, bat: Any, cfg: Any, swing: float, pitch: float,
 @click.option("--fault", "faults", multiple=True, metavar="KIND[:TARGET][@T[-T2]][=RATE]",
               help="Inject a fault (repeatable): loss, silent, stuck, chatter, frozen, range, "
                    "estop, guard, supply, jam, hardstop.")
+@click.option("--reload-feed/--no-reload-feed", default=True, show_default=True,
+              help="The operator refills an empty ball magazine before the next shot "
+                   "(off: the PLC meets the empty feed, NO_BALL).")
 @click.option("--plot", is_flag=True, help="Also write a PNG of hit speed vs location.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 def session_command(bat_name: str, ball_name: str, machine_name: str, swing_speed: float,
                     pitch_speed: float, protocol: str, locations: str, shots_per_location: int,
                     hits: int, bbcor_limit: float, bat_id: str, ball_lot: str, seed: int,
                     mesh: str, log_dir: Path, plot: bool, as_json: bool,
-                    faults: tuple[str, ...] = ()) -> None:
+                    faults: tuple[str, ...] = (), reload_feed: bool = True) -> None:
     """Run a test session on the emulated machine and log it to MCAP."""
     machine = load_machine(machine_name)
     bat = load_bat(bat_name)
@@ -105,13 +108,13 @@ def session_command(bat_name: str, ball_name: str, machine_name: str, swing_spee
             "ball_lot": ball_lot, "seed": str(seed), "protocol": protocol,
             "swing_speed_mps": f"{swing_speed:g}", "pitch_speed_mps": f"{pitch_speed:g}",
             "locations_mm": ",".join(f"{x:g}" for x in grid), "mesh": mesh,
-            "faults": ";".join(faults)}
+            "faults": ";".join(faults), "reload_feed": str(reload_feed).lower()}
     log = open_session_log(log_dir, meta, bat, ball, machine, cfg)
     shots: list[ShotOutcome] = []
     summary: dict[str, Any] = {}
     wall0 = time.perf_counter()
     with log, Session(machine, bat, ball, cfg, seed=seed, mesh=mesh,
-                      on_frame=log.can_frame, faults=injected) as s:
+                      on_frame=log.can_frame, faults=injected, reload_feed=reload_feed) as s:
         log.attach_session(s)
         total = len(grid) * (shots_per_location if protocol == "sweep" else 1)
         total += hits if protocol == "certify" else 0

@@ -51,6 +51,7 @@ class MachineRunStats:
     max_lag_ms: float = 0.0
     frames_out: int = 0
     commands_in: int = 0
+    feed_reloads: int = 0  # times the operator refilled the empty magazine
     commands_refused: int = 0  # short payloads, values outside the DBC's range
     last_refused: str = ""
     impacts: list[dict[str, Any]] = field(default_factory=list)
@@ -59,9 +60,12 @@ class MachineRunStats:
 def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, epoch_ns: int,
                 duration_s: float, seed: int = 0, mesh: str = "coarse",
                 faults: list[Fault] | None = None,
-                stop: threading.Event | None = None) -> MachineRunStats:
-    """Step the machine on the wall clock; its devices talk on `bus`."""
+                stop: threading.Event | None = None,
+                reload_feed: bool = True) -> MachineRunStats:
+    """Step the machine on the wall clock; its devices talk on `bus`. With `reload_feed`
+    the operator refills the ball magazine once it is empty (the ball has left it)."""
     rig = Rig(machine, bat, seed)
+    feed = rig.feed if reload_feed else None
     injector = FaultInjector(faults or [], seed)
     db = database()
     sender = {m.frame_id: m.senders[0] for m in db.messages}
@@ -81,6 +85,9 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
             stats.late_steps += 1
             stats.max_lag_ms = max(stats.max_lag_ms, lag * 1e-6)
         injector.plant(holder, t)
+        if feed is not None and feed.balls == 0 and feed.capacity > 0:
+            feed.load()
+            stats.feed_reloads += 1
         chunk = rig.step_to(t)
         contact = find_contact(rig.plant, chunk, machine.impact_rad)
         if contact is not None:

@@ -14,6 +14,7 @@ from solver.bat import Bat
 
 from .busload import BusLoad, bus_load, check_bus_load
 from .config import MachineConfig
+from .devices.actuators import FeedNode
 from .devices.base import Device, device_rng
 from .devices.build import build_devices
 from .plant import Plant, PlantChunk
@@ -90,6 +91,11 @@ class Rig:
                     self.last_rejected = d.last_rejected
                 return True
         return False
+
+    @property
+    def feed(self) -> FeedNode | None:
+        """The ball feed's node (its magazine); None on a machine without one."""
+        return next((d for d in self.devices if isinstance(d, FeedNode)), None)
 
     @property
     def rejected(self) -> int:

@@ -289,7 +289,7 @@ class Session:
     @property
     def feed(self) -> FeedNode | None:
         """The ball feed's node (its magazine); None on a machine without one."""
-        return next((d for d in self.rig.devices if isinstance(d, FeedNode)), None)
+        return self.rig.feed
 
     # --------------------------------------------------------------- closing
     def close(self) -> None:

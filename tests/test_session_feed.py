@@ -6,12 +6,14 @@ from pathlib import Path
 
 from machine.calibrate import calibrate, plc_config
 from machine.config import load_machine
-from machine.logread import iter_messages
+from machine.logread import iter_messages, log_info
 from machine.logtopics import PLC_LOG
 from machine.session import Session, ShotPlan
 from machine.sessionlog import open_session_log
 from solver.ball import load_ball
 from solver.bat import load_bat
+
+from .cli_helpers import run_json
 
 BAT = load_bat("ash")
 BALL = load_ball("traditional")
@@ -49,3 +51,11 @@ def test_without_reload_the_plc_meets_the_empty_feed(tmp_path: Path) -> None:
     _, outcomes, used, notes = _three_shots(tmp_path, reload_feed=False)
     assert [o.as_dict()["valid"] for o in outcomes[:2]] == [True, True]
     assert outcomes[2].as_dict()["reason"] == "aborted: NO_BALL" and notes == [] and used == 2
+
+
+def test_the_command_line_says_whether_the_operator_reloads(capsys, tmp_path: Path) -> None:
+    data = run_json(capsys, "session", "--bat", "ash", "--ball", "traditional",
+                    "--swing-speed", "22", "--pitch-speed", "27", "--locations", "700",
+                    "--no-reload-feed", "--log", str(tmp_path), "--json")
+    assert data["shots"][0]["valid"]
+    assert log_info(Path(data["log_path"]))["config"]["reload_feed"] == "false"
