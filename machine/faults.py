@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import can
 import numpy as np
@@ -24,6 +25,9 @@ import numpy as np
 from plc.config import SWITCH_CHANNELS
 from plc.fieldbus import database
 from solver.errors import ModelError
+
+if TYPE_CHECKING:  # the rig imports no fault: no cycle, but only the type is needed here
+    from .rig import Rig
 
 FRAME_KINDS = ("loss", "silent", "stuck", "chatter", "frozen", "range")
 PLANT_KINDS = ("estop", "guard", "supply", "jam", "hardstop")
@@ -96,13 +100,9 @@ class FaultInjector:
         self.notes: list[tuple[int, str]] = []
         self._saved: dict[str, float] = {}
 
-    @staticmethod
-    def _feed(session: object) -> object:
-        return next(d for d in session.rig.devices if d.node == "FEED")  # type: ignore[attr-defined]
-
-    def plant(self, session: object, t_ns: int) -> None:
-        """Switch plant faults on and off as their times come."""
-        plant = session.rig.plant  # type: ignore[attr-defined]
+    def plant(self, rig: Rig, t_ns: int) -> None:
+        """Switch the rig's plant faults on and off as their times come."""
+        plant = rig.plant
         for i, f in enumerate(self.faults):
             if f.kind not in PLANT_KINDS:
                 if i not in self._started and f.active(t_ns):
@@ -123,7 +123,7 @@ class FaultInjector:
                     # Nothing left to regulate: setpoints are remembered, not reached.
                     drive.set_pressure = lambda p: self._saved.__setitem__("wanted", p)
                 elif f.kind == "jam":
-                    feed = self._feed(session)
+                    feed = rig.feed
                     feed._pending.clear()
                     feed.before = lambda _t, feed=feed: feed._pending.clear()
             elif i in self._started and i not in self._ended and not f.active(t_ns):
@@ -141,7 +141,7 @@ class FaultInjector:
                     else:
                         drive.p_set = self._saved["p_set"]
                 elif f.kind == "jam":
-                    del self._feed(session).before
+                    del rig.feed.before
 
     def command_passes(self, msg: can.Message, t_ns: int) -> bool:
         """False for a PLC command the fault keeps from its device."""

@@ -25,7 +25,7 @@ from solver.batimpact import bat_impact
 from .config import MachineConfig
 from .faults import Fault, FaultInjector
 from .host import HostClient
-from .impact import find_contact, resolve_hit
+from .machinestep import MachineStep
 from .rig import Rig
 
 STEP_NS = 1_000_000
@@ -66,7 +66,6 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
     the operator refills the ball magazine once it is empty (the ball has left it)."""
     rig = Rig(machine, bat, seed)
     feed = rig.feed if reload_feed else None
-    injector = FaultInjector(faults or [], seed)
     db = database()
     sender = {m.frame_id: m.senders[0] for m in db.messages}
     stats = MachineRunStats()
@@ -75,7 +74,7 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
     wait_for(epoch_ns)
     t = 0
     end = int(duration_s * 1e9)
-    holder = type("S", (), {"rig": rig})()  # what the injector's plant faults reach
+    step = MachineStep(rig, FaultInjector(faults or [], seed), ball, mesh, machine.impact_rad)
     while t < end and (stop is None or not stop.is_set()):
         t += STEP_NS
         lag = session_now(epoch_ns) - t
@@ -84,26 +83,19 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
         elif lag > STEP_NS:
             stats.late_steps += 1
             stats.max_lag_ms = max(stats.max_lag_ms, lag * 1e-6)
-        injector.plant(holder, t)
         if feed is not None and feed.balls == 0 and feed.capacity > 0:
             feed.load()
             stats.feed_reloads += 1
-        chunk = rig.step_to(t)
-        contact = find_contact(rig.plant, chunk, machine.impact_rad)
-        if contact is not None:
-            hit = resolve_hit(rig.plant, contact, ball, mesh)
-            if hit.result is not None:
-                stats.impacts.append({"t_s": t * 1e-9, "hit_speed_mps": hit.result.hit_speed_m_s,
-                                      "location_mm": contact.location_m * 1e3})
-        frames = rig.poll(t)
-        if injector.faults:
-            frames = injector.frames(frames, t)
+        frames, hit = step.advance(t)
+        if hit is not None and hit.result is not None:
+            stats.impacts.append({"t_s": t * 1e-9, "hit_speed_mps": hit.result.hit_speed_m_s,
+                                  "location_mm": hit.contact.location_m * 1e3})
         for msg in frames:
             bus.send(msg)
             stats.frames_out += 1
         while (msg := bus.recv(timeout=0.0)) is not None:
-            if sender.get(msg.arbitration_id) == "PLC" and injector.command_passes(msg, t):
-                stats.commands_in += int(rig.handle(msg))
+            if sender.get(msg.arbitration_id) == "PLC":
+                stats.commands_in += int(step.command(msg, t))
         stats.steps += 1
     stats.commands_refused = rig.rejected
     stats.last_refused = rig.last_rejected

@@ -30,7 +30,8 @@ from solver.bat import Bat
 from .config import MachineConfig
 from .devices.actuators import FeedNode
 from .faults import Fault, FaultInjector
-from .impact import Hit, find_contact, resolve_hit
+from .impact import Hit
+from .machinestep import MachineStep
 from .rig import Rig
 
 SCAN_NS = 1_000_000
@@ -145,6 +146,7 @@ class Session:
         self.after_step: list[Callable[[int], None]] = []  # called with t_ns after each step
         self.timers = Timers()
         self.faults = FaultInjector(faults or [], seed)
+        self.machine_step = MachineStep(self.rig, self.faults, ball, mesh, machine.impact_rad)
         self.hits: list[Hit] = []  # the impacts since the current (or last) shot began
         self.t_ns = 0
         self.frames = 0
@@ -156,18 +158,12 @@ class Session:
     def step(self) -> None:
         """Advance everything by one PLC scan (1 ms)."""
         t = self.t_ns + SCAN_NS
-        w0 = time.perf_counter()
-        self.faults.plant(self, t)
-        chunk = self.rig.step_to(t)
-        w1 = time.perf_counter()
-        contact = find_contact(self.rig.plant, chunk, self.machine.impact_rad)
-        if contact is not None:
-            hit = resolve_hit(self.rig.plant, contact, self.ball, self.mesh)
+        w0, solver0 = time.perf_counter(), self.machine_step.solver_s
+        frames, hit = self.machine_step.advance(t)
+        if hit is not None:
             self.hits.append(hit)
         w2 = time.perf_counter()
-        frames = self.rig.poll(t)
-        if self.faults.faults:
-            frames = self.faults.frames(frames, t)
+        solver_s = self.machine_step.solver_s - solver0
         bus_of = self._bus_of
         for msg in frames:
             bus_of[msg.arbitration_id].send(msg)
@@ -179,8 +175,8 @@ class Session:
         while (msg := recv(timeout=0.0)) is not None:  # ~4 a step: locals, not attributes
             n += 1
             sender = sender_of(msg.arbitration_id, "?")
-            if sender == "PLC" and self.faults.command_passes(msg, t):
-                self.rig.handle(msg)
+            if sender == "PLC":
+                self.machine_step.command(msg, t)
             if self.on_frame is not None:
                 t_msg = round(msg.timestamp * 1e9)
                 if not pending or t_msg >= pending[-1][0]:
@@ -199,8 +195,8 @@ class Session:
                 hook(t)
             log_s += time.perf_counter() - l0
         tm = self.timers
-        tm.plant += w1 - w0
-        tm.solver += w2 - w1
+        tm.plant += w2 - w0 - solver_s
+        tm.solver += solver_s
         tm.bus += (w3 - w2) + (w5 - w4)
         tm.plc += w4 - w3
         tm.log += log_s
