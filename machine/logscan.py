@@ -10,57 +10,48 @@ record, what was wrong.
 
 `records()` stops at the first damage. With `resync=True` (for `batrig log recover`) it
 goes on instead: past a damaged record whose length still fits, else from the next chunk
-found by its header, and it reads the records of a chunk the file ends inside.
+found by its header, and it reads the records of a chunk the file ends inside. The
+records inside a chunk are read in machine/logchunks.py.
 """
 
 from __future__ import annotations
 
-import io
 import os
 import struct
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import BinaryIO
 
-import zstandard
-from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import (
     Attachment,
-    AttachmentIndex,
-    Channel,
     Chunk,
     DataEnd,
     Footer,
-    Header,
     McapRecord,
-    Message,
-    Metadata,
-    MetadataIndex,
-    Schema,
-    Statistics,
 )
 
+from .logchunks import (
+    HEAD,
+    PARSE_ERRORS,
+    PIECE,
+    chunk_data,
+    chunk_records,
+    message_offsets,
+    parse,
+    partial_chunk,
+)
 from .logtopics import LogError
 
+__all__ = ["HEAD", "MAGIC", "PARSE_ERRORS", "PIECE", "TAIL", "Damage", "Scan", "check_file",
+           "chunk_data", "chunk_records", "kind", "parse", "records"]
+
 MAGIC = bytes((137, 77, 67, 65, 80, 48, 13, 10))
-HEAD = struct.Struct("<BQ")
-_CHUNKHEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression length
 TAIL = HEAD.size + 20 + len(MAGIC)  # footer record and closing magic
 _ZSTD_SIGNATURE = b"\x04\x00\x00\x00zstd"  # a chunk's compression field, 37 bytes in
-PIECE = 1 << 20  # bytes decompressed at a time
-# What parsing damaged bytes raises inside mcap's record classes.
-PARSE_ERRORS = (McapError, ValueError, struct.error, EOFError, OverflowError, IndexError)
-_PARSERS: dict[int, Any] = {
-    Opcode.HEADER: Header.read, Opcode.FOOTER: Footer.read, Opcode.SCHEMA: Schema.read,
-    Opcode.CHANNEL: Channel.read, Opcode.CHUNK: Chunk.read, Opcode.METADATA: Metadata.read,
-    Opcode.ATTACHMENT: Attachment.read, Opcode.DATA_END: DataEnd.read,
-    Opcode.STATISTICS: Statistics.read, Opcode.ATTACHMENT_INDEX: AttachmentIndex.read,
-    Opcode.METADATA_INDEX: MetadataIndex.read,
-}
 _SKIPPED = {Opcode.MESSAGE_INDEX, Opcode.CHUNK_INDEX, Opcode.SUMMARY_OFFSET}  # framing only
 
 
@@ -123,104 +114,6 @@ def check_file(path: Path) -> int:
     return size
 
 
-def parse(opcode: int, body: bytes) -> McapRecord | None:
-    """One record from its body; None for the index records nothing here needs."""
-    if opcode == Opcode.MESSAGE:
-        if len(body) < 22:
-            raise ValueError(f"a message needs 22 bytes, it has {len(body)}")
-        return Message.read(ReadDataStream(io.BytesIO(body)), len(body))
-    parser = _PARSERS.get(opcode)
-    return None if parser is None else parser(ReadDataStream(io.BytesIO(body)))
-
-
-def _unzstd(data: bytes, size: int) -> bytes:
-    """Decompress at most size + 1 bytes (a damaged size field must not allocate them)."""
-    reader = zstandard.ZstdDecompressor().stream_reader(data)
-    pieces, got = [], 0
-    while got <= size:
-        piece = reader.read(min(PIECE, size + 1 - got))
-        if not piece:
-            break
-        pieces.append(piece)
-        got += len(piece)
-    return b"".join(pieces)
-
-
-def chunk_data(chunk: Chunk) -> bytes:
-    """A chunk's records, decompressed and checked; ValueError says what is wrong."""
-    if chunk.compression == "zstd":
-        try:
-            data = _unzstd(chunk.data, chunk.uncompressed_size)
-        except zstandard.ZstdError as exc:
-            raise ValueError(f"its zstd data does not decompress ({exc})") from None
-    elif chunk.compression == "":
-        data = chunk.data
-    else:
-        raise ValueError(f"its compression {chunk.compression!r} is not one batrig reads "
-                         "(zstd or none)")
-    if len(data) != chunk.uncompressed_size:
-        raise ValueError(f"it decompresses to {len(data)} bytes, not the "
-                         f"{chunk.uncompressed_size} its header says")
-    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-        raise ValueError(f"its CRC does not match (stored 0x{chunk.uncompressed_crc:08X}, "
-                         f"computed 0x{zlib.crc32(data):08X})")
-    return data
-
-
-def chunk_records(data: bytes, partial: bool = False) -> list[McapRecord]:
-    """Schemas, channels and messages of a chunk's data, in order.
-
-    A record that does not fit or parse raises ValueError, unless `partial` (the data is
-    the first part of a chunk): then the records before it are returned.
-    """
-    out: list[McapRecord] = []
-    pos, end = 0, len(data)
-    while pos < end:
-        if end - pos < HEAD.size:
-            if partial:
-                break
-            raise ValueError(f"its records end {end - pos} bytes short of a record header")
-        opcode, length = HEAD.unpack_from(data, pos)
-        start = pos + HEAD.size
-        if length > end - start:
-            if partial:
-                break
-            raise ValueError(f"its record at +{pos} is {length} bytes, {end - start} are left")
-        if opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE):
-            try:
-                record = parse(opcode, data[start:start + length])
-            except PARSE_ERRORS as exc:
-                if partial:
-                    break
-                raise ValueError(f"its record at +{pos} does not parse ({exc})") from None
-            out.append(record)  # type: ignore[arg-type]
-        pos = start + length
-    return out
-
-
-def _partial_chunk(body: bytes) -> list[McapRecord]:
-    """The complete records at the start of a chunk the file ends inside."""
-    if len(body) < _CHUNKHEAD.size:
-        return []
-    _, _, size, _, n = _CHUNKHEAD.unpack_from(body, 0)
-    at = _CHUNKHEAD.size + n + 8  # compression name, then the data's length
-    if at > len(body):
-        return []
-    compression, data = body[_CHUNKHEAD.size:at - 8], body[at:]
-    if compression == b"zstd":
-        reader = zstandard.ZstdDecompressor().stream_reader(data)
-        pieces: list[bytes] = []
-        try:
-            while sum(map(len, pieces)) <= size and (piece := reader.read(PIECE)):
-                pieces.append(piece)
-        except zstandard.ZstdError:
-            pass  # keep what came out before the bytes stopped making sense
-        data = b"".join(pieces)
-    elif compression != b"":
-        return []
-    return chunk_records(data[:size], partial=True)
-
-
 class _Reader:
     """One pass over a file (see `records`)."""
 
@@ -265,7 +158,7 @@ class _Reader:
                                         "length is damaged)", cut=True))
                     if self.resync and opcode == Opcode.CHUNK:
                         scan.unverified = True
-                        yield from _partial_chunk(f.read(left))
+                        yield from partial_chunk(f.read(left))
                         scan.unverified = False
                 if not self.resync or (pos := self._next_chunk(pos + 1)) < 0:
                     return
@@ -323,7 +216,7 @@ class _Reader:
             return
         data = chunk_data(chunk)
         if self.verify:
-            self.messages = _message_offsets(data)
+            self.messages = message_offsets(data)
         if self.chunks:
             yield from chunk_records(data)
         else:
@@ -391,19 +284,6 @@ class _Reader:
             if opcode == Opcode.CHUNK and length <= self.size - pos - HEAD.size:
                 return pos
             at += hit + 1
-
-
-def _message_offsets(data: bytes) -> dict[int, tuple[int, int]]:
-    """Offset in a chunk's data -> (channel id, log time) of each message there."""
-    out = {}
-    pos, end = 0, len(data)
-    while pos + HEAD.size <= end:
-        opcode, length = HEAD.unpack_from(data, pos)
-        if opcode == Opcode.MESSAGE and length >= 22 and pos + HEAD.size + length <= end:
-            channel, _, t_ns = struct.unpack_from("<HIQ", data, pos + HEAD.size)
-            out[pos] = (channel, t_ns)
-        pos += HEAD.size + length
-    return out
 
 
 class _CutError(ValueError):
