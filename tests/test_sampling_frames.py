@@ -176,3 +176,15 @@ def test_a_raw_value_out_of_its_bits_fails_loudly() -> None:
     bank.plan[p, sk.PL_RAW_LO] = bank.plan[p, sk.PL_RAW_HI] = 1e9  # no raw value fits
     with pytest.raises(OverflowError, match="TorqueSamples.Torque2"):
         rig.step_to(5_000_000)
+
+
+def test_a_frame_with_a_signal_no_slot_fills_is_not_framed_in_the_kernel() -> None:
+    # The kernel packs Seq and the slots only; a frame with any other signal is left to the
+    # packer, which refuses it (every signal once) instead of sending that signal as 0.
+    rig = Rig(load_machine(), load_bat("ash"), seed=1)
+    torque = next(d for d in rig.devices if getattr(d, "frame_name", "") == "TorqueSamples")
+    three = SampledSensor(rig.plant, np.random.default_rng(0), 1_000_000, 0.1, node="TORQUE",
+                          spec=torque.spec, frame="TorqueSamples", sources=torque.sources,
+                          slots=torque.slots[:3], samples_per_frame=4,
+                          dt_s=rig.plant.dt_ns * 1e-9)
+    assert torque.framed and not three.framed

@@ -248,7 +248,12 @@ class SampledSensor(Device):
         self._pack = None  # the frame's packer, made at the first frame (knowing extra's keys)
         self._extra_keys: tuple[str, ...] = ()
         # frames of samples only are made in the bank's kernel; with extra values, in _emit
-        self.framed = extra is None and kernel_packs(codec.layout)
+        # (and only when Seq and the slots are all of the frame's signals: the kernel packs
+        # no other, where the packer refuses a frame without every signal)
+        carried = {"Seq"} if self._seq else set()
+        carried |= {name for s in slots for name in (s.signal, s.sat)}
+        self.framed = (extra is None and kernel_packs(codec.layout)
+                       and carried == {sig.name for sig in codec.msg.signals})
 
     def _observe(self, chunk: PlantChunk) -> None:
         if chunk.t1_ns == chunk.t0_ns:
