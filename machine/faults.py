@@ -122,8 +122,7 @@ class FaultInjector:
                     drive.p_set = drive.cfg.ambient_pa
                     # Nothing left to regulate: setpoints are remembered, not reached.
                     drive.set_pressure = lambda p: self._saved.__setitem__("wanted", p)
-                elif f.kind == "jam":
-                    feed = rig.feed
+                elif f.kind == "jam" and (feed := rig.feed) is not None:
                     feed._pending.clear()
                     feed.before = lambda _t, feed=feed: feed._pending.clear()
             elif i in self._started and i not in self._ended and not f.active(t_ns):
@@ -140,7 +139,7 @@ class FaultInjector:
                         drive.set_pressure(self._saved["wanted"])
                     else:
                         drive.p_set = self._saved["p_set"]
-                elif f.kind == "jam":
+                elif f.kind == "jam" and rig.feed is not None:
                     del rig.feed.before
 
     def command_passes(self, msg: can.Message, t_ns: int) -> bool:

@@ -46,6 +46,7 @@ _PARSERS: dict[int, Any] = {
     Opcode.METADATA_INDEX: MetadataIndex.read,
 }
 
+
 def parse(opcode: int, body: bytes) -> McapRecord | None:
     """One record from its body; None for the index records nothing here needs."""
     if opcode == Opcode.MESSAGE:

@@ -27,24 +27,27 @@ class MachineStep:
     ball: Ball
     mesh: str
     impact_rad: float
-    solver_s: float = 0.0  # wall time spent in the solver so far (s)
+    solver_s: float = 0.0  # wall time in contact search and solver so far (s)
 
-    def advance(self, t_ns: int) -> tuple[list[can.Message], Hit | None]:
-        """Advance to t_ns: plant faults, plant and devices, the impact if the ball met the
-        bat (its result fed back); the field's frames due by t_ns, as the faulty bus
-        delivers them."""
+    def advance(self, t_ns: int) -> Hit | None:
+        """Advance to t_ns: plant faults, plant and devices, then the impact if the ball met
+        the bat (its result fed back into the plant)."""
         self.faults.plant(self.rig, t_ns)
         chunk = self.rig.step_to(t_ns)
+        w0 = time.perf_counter()
         hit = None
         contact = find_contact(self.rig.plant, chunk, self.impact_rad)
         if contact is not None:
-            w0 = time.perf_counter()
             hit = resolve_hit(self.rig.plant, contact, self.ball, self.mesh)
-            self.solver_s += time.perf_counter() - w0
+        self.solver_s += time.perf_counter() - w0
+        return hit
+
+    def frames(self, t_ns: int) -> list[can.Message]:
+        """The field's frames due by t_ns, as the (faulty) bus delivers them."""
         frames = self.rig.poll(t_ns)
         if self.faults.faults:
             frames = self.faults.frames(frames, t_ns)
-        return frames, hit
+        return frames
 
     def command(self, msg: can.Message, t_ns: int) -> bool:
         """Hand a PLC command to its device unless a fault keeps it away; True if taken."""

@@ -86,11 +86,11 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
         if feed is not None and feed.balls == 0 and feed.capacity > 0:
             feed.load()
             stats.feed_reloads += 1
-        frames, hit = step.advance(t)
+        hit = step.advance(t)
         if hit is not None and hit.result is not None:
             stats.impacts.append({"t_s": t * 1e-9, "hit_speed_mps": hit.result.hit_speed_m_s,
                                   "location_mm": hit.contact.location_m * 1e3})
-        for msg in frames:
+        for msg in step.frames(t):
             bus.send(msg)
             stats.frames_out += 1
         while (msg := bus.recv(timeout=0.0)) is not None:

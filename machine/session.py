@@ -158,12 +158,14 @@ class Session:
     def step(self) -> None:
         """Advance everything by one PLC scan (1 ms)."""
         t = self.t_ns + SCAN_NS
-        w0, solver0 = time.perf_counter(), self.machine_step.solver_s
-        frames, hit = self.machine_step.advance(t)
+        step = self.machine_step
+        w0, solver0 = time.perf_counter(), step.solver_s
+        hit = step.advance(t)
         if hit is not None:
             self.hits.append(hit)
         w2 = time.perf_counter()
-        solver_s = self.machine_step.solver_s - solver0
+        solver_s = step.solver_s - solver0
+        frames = step.frames(t)
         bus_of = self._bus_of
         for msg in frames:
             bus_of[msg.arbitration_id].send(msg)
