@@ -54,6 +54,25 @@ def test_rigid_bat_limit() -> None:
     assert speeds[1] == pytest.approx(rigid, rel=0.02)
 
 
+@pytest.mark.parametrize("loc", [0.60, 0.70])
+def test_rigid_bat_pivot_impulse_is_the_percussion_formula(loc: float) -> None:
+    # A rigid bat pinned at the pivot, struck by an impulse J at r from it: the pivot gives
+    # J_p = J (1 - r / r_cop), r_cop = I_p / (m d_cg), zero at the centre of percussion
+    # (+ inside it, - outside). Over the contact of a 1000x stiffer bat the model's pivot
+    # reaction integrates to that within 0.01 J (the beam's section rotation and the
+    # contact's first and last samples).
+    from solver.inertia import mass_properties
+
+    bat = load_bat("ash")
+    r = bat_impact(bat.with_stiffness_scale(1000.0), BALL, loc, 22.0, 27.0)
+    on = np.flatnonzero(r.force_N > 0)
+    span = slice(int(on[0]), int(on[-1]) + 1)
+    impulse = np.trapezoid(r.force_N[span], r.t_s[span])
+    pivot = np.trapezoid(r.pivot_reaction_N[span], r.t_s[span])
+    r_cop = mass_properties(bat).cop_m - bat.pivot_m
+    assert pivot / impulse == pytest.approx(1.0 - (loc - bat.pivot_m) / r_cop, abs=0.01)
+
+
 @pytest.mark.parametrize("name", ["ash", "aluminum"])
 def test_ledger_closes(name: str) -> None:
     # Every joule of the kinetic energy in is accounted for, to 1 % (the bound).
