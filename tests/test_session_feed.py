@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import time
+import uuid
 from pathlib import Path
 
+import can
+import pytest
+
+from machine import realtime
 from machine.calibrate import calibrate, plc_config
 from machine.config import load_machine
 from machine.logread import iter_messages, log_info
@@ -59,3 +65,22 @@ def test_the_command_line_says_whether_the_operator_reloads(capsys, tmp_path: Pa
                     "--no-reload-feed", "--log", str(tmp_path), "--json")
     assert data["shots"][0]["valid"]
     assert log_info(Path(data["log_path"]))["config"]["reload_feed"] == "false"
+
+
+@pytest.mark.parametrize("reload_feed", [True, False])
+def test_the_hil_machine_refills_an_empty_magazine(monkeypatch, reload_feed: bool) -> None:
+    # `batrig machine run`: no shot boundaries, so the operator refills the magazine as
+    # soon as it is empty (here: empty from the start), unless told not to.
+    class EmptyFeed(realtime.Rig):
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **kwargs)
+            self.feed.balls = 0
+
+    monkeypatch.setattr(realtime, "Rig", EmptyFeed)
+    bus = can.Bus(interface="virtual", channel=f"feed-{uuid.uuid4()}")
+    try:
+        stats = realtime.run_machine(load_machine(), BAT, BALL, bus, time.monotonic_ns(), 0.05,
+                                     reload_feed=reload_feed)
+    finally:
+        bus.shutdown()
+    assert stats.feed_reloads == (1 if reload_feed else 0)
