@@ -2,7 +2,16 @@
 
 
 class BatrigError(Exception):
-    """Base of every error the solver raises on purpose."""
+    """Base of every error the solver raises on purpose.
+
+    Its text is one line: a control character that came with the input (a TOML key
+    holding a newline, say) is shown escaped, as Python writes it.
+    """
+
+    def __str__(self) -> str:
+        text = super().__str__()
+        return text if text.isprintable() else "".join(
+            c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class ModelError(BatrigError, ValueError):

@@ -505,3 +505,17 @@ def test_random_toml_fields_load_or_fail_clearly(what: str, tmp_path: Path) -> N
     path.write_text(toml_text(base()))
     loader(path)  # the serialiser itself is right: the unchanged table loads
     check()
+
+
+@pytest.mark.parametrize("what", sorted(LOADERS))
+def test_a_key_with_a_newline_gives_one_line(what: str, tmp_path: Path) -> None:
+    # What a longer hunt found: a quoted TOML key holding a newline, echoed into the error
+    # text, made it two lines. The project's errors now escape control characters.
+    loader, base = LOADERS[what]
+    table = base()
+    sub = table["sensing"]["switch_end_deg"] if what == "plc" else next(
+        (v for v in table.values() if isinstance(v, dict)), table)  # where the hunt found it
+    sub["bad\nkey"] = 721
+    path = tmp_path / f"{what}.toml"
+    path.write_text(toml_text(table))
+    _result_or_error(lambda: loader(path))
