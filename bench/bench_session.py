@@ -4,7 +4,7 @@ Prints the real-time factor (simulated seconds per wall second) per shot and for
 session, where the wall time goes (plant, solver, bus, PLC, log; the frame codec's share,
 measured apart, lies inside the first and the last two), and the process's
 resident memory every few shots (flat means no leak). One core: NUMBA_NUM_THREADS=1.
-Run: make bench, or .venv/bin/python bench/bench_session.py [SHOTS]; 1000 shots is the
+Run: make bench, or .venv/bin/python bench/bench_session.py [SHOTS [virtual]]; 1000 shots is the
 soak of issue 8 (memory and open files flat, every shot in the log), ~10 min.
 """
 
@@ -63,8 +63,9 @@ def codec_cost_us(path: Path, most: int = 100_000) -> float:
     return statistics.median(runs)
 
 
-def main(shots: int = 20) -> None:
-    """Run `shots` shots at 650-750 mm and print the figures."""
+def main(shots: int = 20, interface: str = "lockstep") -> None:
+    """Run `shots` shots at 650-750 mm and print the figures (on `interface`: lockstep, or
+    python-can's virtual bus with its copy of every frame for every receiver)."""
     machine = load_machine()
     bat, ball = load_bat("ash"), load_ball("traditional")
     cfg = plc_config(calibrate(machine, bat), machine, bat)
@@ -74,7 +75,8 @@ def main(shots: int = 20) -> None:
         rtf = []
         invalid: Counter[str] = Counter()  # reason -> shots
         wall0 = time.perf_counter()
-        with rec, Session(machine, bat, ball, cfg, seed=0, on_frame=rec.can_frame) as s:
+        with rec, Session(machine, bat, ball, cfg, seed=0, on_frame=rec.can_frame,
+                            interface=interface) as s:
             rec.attach_session(s)
             for i in range(shots):
                 t0, w0 = s.t_ns, time.perf_counter()
@@ -94,8 +96,9 @@ def main(shots: int = 20) -> None:
         size = rec.path.stat().st_size
         logged = log_info(rec.path)["shots"]
         codec_us = codec_cost_us(rec.path)
-    print(f"bench_session: {shots} shots, {sim:.1f} s simulated in {wall:.1f} s wall: "
-          f"real-time factor {sim / wall:.2f} (median per shot {statistics.median(rtf):.2f})")
+    print(f"bench_session ({interface}): {shots} shots, {sim:.1f} s simulated in "
+          f"{wall:.1f} s wall: real-time factor {sim / wall:.2f} "
+          f"(median per shot {statistics.median(rtf):.2f})")
     print("  wall time by part: " + ", ".join(f"{k} {v:.2f} s ({100 * v / wall:.0f} %)"
                                              for k, v in timers.items()))
     codec_s = codec_us * 1e-6 * frames
@@ -110,4 +113,4 @@ def main(shots: int = 20) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 20)
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 20, *sys.argv[2:3])

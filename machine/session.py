@@ -134,11 +134,13 @@ class Session:
         self.tap = bus()  # the machine's receiver: commands for the devices, and the log
         from .host import REPORT_FRAMES, HostClient  # part of the session, on its own bus
 
-        # The host's controller takes only the PLC's frames for the host (not the ~3600 a
-        # second from the field it would read and drop).
+        # On the lockstep bus the host's controller takes only the PLC's frames for the host
+        # (not the ~3600 a second from the field it would read and drop). Not elsewhere:
+        # python-can's BusABC.recv(timeout=0) filters in software and returns None at the
+        # first frame it drops, so a host reading until None would fall ever further behind.
         host_ids = [self.db.get_message_by_name(n).frame_id for n in (*REPORT_FRAMES, "PlcStatus")]
-        self.host = HostClient(bus(can_filters=[{"can_id": i, "can_mask": 0x7FF, "extended": False}
-                                                for i in host_ids]))
+        filters = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in host_ids]
+        self.host = HostClient(bus(can_filters=filters) if interface == "lockstep" else bus())
         self.program = ShotSequence(cfg, limits)
         self.runtime = ScanRuntime(bus(), self.program, scan_ns=SCAN_NS)
         self.sender = {m.frame_id: m.senders[0] for m in self.db.messages}
