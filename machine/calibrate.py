@@ -1,7 +1,8 @@
 """Calibration: swing speed and timing per pressure, pitch speed and timing per wheel speed.
 
 The PLC times a shot from these tables: it releases the ball `switch_to_impact -
-feed_to_impact` after the progress switch's edge. The tables become the PLC configuration
+feed_to_impact` after the progress flag's crossing (the switch's edge less its switching
+delay). The tables become the PLC configuration
 file (plc.config), so the PLC never imports the machine.
 """
 
@@ -112,8 +113,10 @@ def calibrate(machine: MachineConfig, bat: Bat, pressures_pa_g: tuple[float, ...
     pitches = tuple(pitch_at(machine, bat, r, loc) for r in rpms)
     reached = [s for s in swings if s.reached]
     margin = math.nan
-    if reached:
-        margin = (min(s.switch_to_impact_s for s in reached)
+    if reached:  # the release's time after the PLC sees the progress edge, less the lead
+        prog = machine.device("proximity_switch", "progress")
+        delay = getattr(prog, "delay_s", 0.0)
+        margin = (min(s.switch_to_impact_s for s in reached) - delay
                   - max(p.feed_to_impact_s for p in pitches) - plan.command_lead_s)
     return Calibration(bat.name, machine.name, swings, pitches, margin)
 

@@ -43,7 +43,9 @@ class SwingResult:
     reached: bool  # the bat reached the impact angle
     swing_speed_mps: float  # at the impact angle (0 when not reached)
     time_to_impact_s: float  # valve act time to the impact angle
-    switch_to_impact_s: float  # progress switch's edge to the impact angle (nan: no switch)
+    # the progress flag's crossing (the switch's edge less its switching delay) to the
+    # impact angle, as the PLC applies it (nan: no switch)
+    switch_to_impact_s: float
     stop_rad: float  # largest angle reached
     braked: bool
     faults: tuple[Fault, ...]
@@ -156,7 +158,7 @@ def run_swing(
                             drive.p[k.P_IDN])
     switch_to = math.nan
     if reached and t_prog is not None and prog is not None:
-        switch_to = (t_hit - t_prog) * 1e-9 - prog.delay_s
+        switch_to = (t_hit - t_prog) * 1e-9
     return SwingResult(
         pressure_pa_g=pressure_pa_g,
         reached=reached,

@@ -33,7 +33,9 @@ class SwingPoint:
     pressure_bar: float  # regulator setpoint, gauge
     swing_speed_mps: float  # at 150 mm from the barrel end
     time_to_impact_s: float  # from the valve's act time to the impact angle
-    switch_to_impact_s: float  # from the progress switch's edge to the impact angle
+    # from the progress flag's crossing (its switch's edge less sensing.switch_delay_s) to
+    # the impact angle
+    switch_to_impact_s: float
     stop_deg: float  # where the bat stops when braked at the brake-zone edge
 
 

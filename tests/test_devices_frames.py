@@ -227,7 +227,8 @@ def test_timed_shot_ball_meets_bat_at_impact_angle() -> None:
     delay = cfg.release_delay_s(PRESSURE / 1e5, RPM_SET)
     assert delay > cfg.timing.command_lead_s
     rig = Rig(m, BAT, seed=1, pressure_pa_g=PRESSURE, rpm=(RPM_SET, RPM_SET), location_m=0.7)
-    _, chunks = shot(rig, round(delay * 1e9))
+    # the delay runs from the flag's crossing: one switching delay before the edge
+    _, chunks = shot(rig, round((delay - cfg.sensing.switch_delay_s) * 1e9))
     t, d = _concat(chunks, "drive")
     i = int(np.argmax(d[:, k.C_TH] >= m.impact_rad))
     t_bat = np.interp(m.impact_rad, d[i - 1:i + 1, k.C_TH], t[i - 1:i + 1])

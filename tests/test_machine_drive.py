@@ -132,11 +132,13 @@ def test_constant_power_closed_form() -> None:
 
 def test_switch_timing_fits_every_swing_and_pitch(ash_calibration) -> None:
     lead = MACHINE.calibration.command_lead_s
+    delay = MACHINE.device("proximity_switch", "progress").delay_s
     worst_feed = max(p.feed_to_impact_s for p in ash_calibration.pitches)
     for s in ash_calibration.swings:
-        # the PLC releases the ball (switch_to_impact - feed_to_impact) after the edge, and
-        # needs the command lead to see the edge and schedule the feed
-        assert s.switch_to_impact_s - worst_feed >= lead, s.pressure_pa_g / BAR
+        # the PLC releases the ball (switch_to_impact - feed_to_impact) after the flag's
+        # crossing, one switching delay before it sees the edge, and needs the command lead
+        # after the edge to schedule the feed
+        assert s.switch_to_impact_s - delay - worst_feed >= lead, s.pressure_pa_g / BAR
     assert ash_calibration.release_margin_s > 0.0
 
 

@@ -38,23 +38,26 @@ def test_ideal_machine_times_the_ball_to_the_bat() -> None:
     # PLC computes from the progress switch's timestamp puts the ball at the bat at the
     # impact angle. The calibration swings from a drive at rest and in thermal equilibrium;
     # a rod chamber just refilled is ~25 K warmer and makes the first swing ~1 ms quicker
-    # (0.68 ms timing error with the default 0.1 s settle). Settled as the calibration was
-    # (12 s, five of the chamber's thermal time constants) the model gives 0.21 ms, against
-    # the 0.2 ms: 0.14 ms of it is on the pitch side and not traced yet. 0.25 ms
-    # asserts that honest figure; the learning below takes the rest out.
+    # (+0.98 ms with the default 0.1 s settle on the ideal machine, +1.3 ms on the second
+    # shot, whose rod chamber the return has just refilled; the learning then takes it out:
+    # +0.40, +0.13 ms on the next two). Settled as the calibration was
+    # (12 s, five of the chamber's thermal time constants) the model gives +0.09 ms, inside
+    # the 0.2 ms: 0.07 ms of it is the swing table's linear interpolation between
+    # the calibrated pressures (1.75 and 2 bar), the pitch side is right to 2 us. (Until
+    # this was traced the calibration counted the switch's 0.3 ms delay twice: -0.21 ms.)
     machine = load_machine().ideal()
     cfg = plc_config(calibrate(machine, BAT), machine, BAT)
     with Session(machine, BAT, BALL, cfg, seed=0, limits=Limits(settle_ns=12_000 * MS)) as s:
         o = s.shot(1, ShotPlan(700.0, 22.0, 27.0))
     assert o.as_dict()["valid"], o.as_dict()
-    assert abs(true_error_ms(o, s)) < 0.25
+    assert abs(true_error_ms(o, s)) < 0.2
     # ... and the PLC's own measurement (switches and gates) agrees with the truth.
     assert o.report["timing_error_ms"] == pytest.approx(true_error_ms(o, s), abs=0.2)
 
 
 def test_correction_reduces_the_timing_error_over_a_session() -> None:
     # A feed that has worn 2 ms slower than when it was calibrated, with all the noise
-    # on: the first shot is late by those 2 ms plus the ~0.7 ms of the freshly filled rod
+    # on: the first shot is late by those 2 ms plus the ~1 ms of the freshly filled rod
     # chamber (above); the PLC takes 70 % of each measured error out of the next release,
     # so after ten shots the error is down to the noise (feed jitter 0.5 ms rms).
     machine = load_machine()
@@ -66,6 +69,6 @@ def test_correction_reduces_the_timing_error_over_a_session() -> None:
         for k in range(10):
             o = s.shot(k + 1, ShotPlan(700.0, 22.0, 27.0))
             errors.append(true_error_ms(o, s) if o.hit else math.nan)
-    assert errors[0] == pytest.approx(2.7, abs=0.8)
+    assert errors[0] == pytest.approx(3.0, abs=0.8)  # 2 ms + ~1 ms, and the jitter
     late = [abs(e) for e in errors[-3:]]
     assert max(late) < abs(errors[0]) and sum(late) / 3 < 0.8
