@@ -44,13 +44,9 @@ def rss_mb() -> float:
 def codec_cost_us(path: Path, most: int = 100_000) -> float:
     """Median over 5 runs of the time (us) to encode a frame and decode it twice, over the
     log's first `most` frames that the DBC knows (the session's own mix of frames)."""
-    frames = []
-    for msg in islice(iter_frames(path), most):
-        try:
-            lay = layout(database().get_message_by_frame_id(msg.arbitration_id).name)
-        except KeyError:
-            continue
-        frames.append((lay, bytes(msg.data)))
+    by_id = {m.frame_id: layout(m.name) for m in database().messages}
+    frames = [(by_id[msg.arbitration_id], bytes(msg.data))
+              for msg in islice(iter_frames(path), most) if msg.arbitration_id in by_id]
     values = [(lay, lay.decode(data)) for lay, data in frames]
     runs = []
     for _ in range(5):

@@ -104,14 +104,11 @@ class FaultInjector:
         """Switch the rig's plant faults on and off as their times come."""
         plant = rig.plant
         for i, f in enumerate(self.faults):
-            if f.kind not in PLANT_KINDS:
-                if i not in self._started and f.active(t_ns):
-                    self._started.add(i)
-                    self.notes.append((t_ns, f.describe()))
-                continue
-            if i not in self._started and f.active(t_ns):
+            if i not in self._started and f.active(t_ns):  # every kind's start is noted
                 self._started.add(i)
                 self.notes.append((t_ns, f.describe()))
+                if f.kind not in PLANT_KINDS:
+                    continue
                 if f.kind == "estop":
                     plant.set_safety(estop_ok=False)
                 elif f.kind == "guard":
@@ -125,7 +122,8 @@ class FaultInjector:
                 elif f.kind == "jam" and (feed := rig.feed) is not None:
                     feed._pending.clear()
                     feed.before = lambda _t, feed=feed: feed._pending.clear()
-            elif i in self._started and i not in self._ended and not f.active(t_ns):
+            elif (f.kind in PLANT_KINDS and i in self._started and i not in self._ended
+                  and not f.active(t_ns)):
                 self._ended.add(i)
                 self.notes.append((t_ns, f"fault cleared: {f.kind}"))
                 if f.kind == "estop":
