@@ -1,6 +1,6 @@
 """Test protocols a lab runs on the machine: a location sweep, and ASTM F2219-style BBCOR.
 
-BBCOR for a pivoted bat (notes/physics.md 1.1): with the collision efficiency
+BBCOR for a pivoted bat (docs/physics.md §13): with the collision efficiency
 e_A = (v_h - v_bat) / (v_p + v_bat), v_bat the bat's speed at the impact point (0 for
 the stationary bat), and the recoil factor r = m Q^2 / I about the pivot (Q the impact
 point's distance from the pivot), BBCOR = e_A (1 + r) + r.

@@ -1,6 +1,6 @@
 """The test sequence: the PLC program that times pitch, swing and braking from CAN frames.
 
-Firing order (DESIGN.md): the valve opens first; the ball feed gets a scheduled command
+Firing order (docs/design.md §3): the valve opens first; the ball feed gets a scheduled command
 for the moment computed from the progress switch's edge and the calibration, so that feed
 latency + wheel transit + flight end when the bat reaches the impact angle; the brake is
 scheduled at the brake-zone switch's edge. Edges are timed by their own timestamps, not

@@ -1,6 +1,6 @@
 """The bat as data: outer profile, wall, sleeves and point masses, loaded from TOML.
 
-Positions are metres from the knob end inside; the TOML files use mm (DESIGN.md).
+Positions are metres from the knob end inside; the TOML files use mm (docs/design.md §4).
 """
 
 from __future__ import annotations

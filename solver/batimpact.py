@@ -1,8 +1,8 @@
 """One ball-on-swinging-bat impact: the FE ball against the bat's modes, and what came out.
 
-Sign conventions (DESIGN.md): omega > 0 in the swing direction (+z at the impact point),
+Sign conventions (docs/design.md §4): omega > 0 in the swing direction (+z at the impact point),
 the pitched ball moves at -v_p, the hit ball at +v_h; r is the impact point's distance
-from the pivot. Eq 7 as DESIGN.md writes it: e = (v_h - omega2 r) / (v_p + omega1 r);
+from the pivot. Eq 7 as docs/design.md writes it: e = (v_h - omega2 r) / (v_p + omega1 r);
 collision efficiency e_A = (v_h - omega1 r) / (v_p + omega1 r).
 """
 

@@ -74,7 +74,7 @@ def test_mesh_convergence_of_ash_modes() -> None:
 
 def test_ash_first_mode_near_literature() -> None:
     # Literature puts a 34 in wood bat's first free-free mode near 170 Hz (150-180 Hz
-    # measured across bats, notes/physics.md 2.5). Our ash profile (fitted to Table 1
+    # measured across bats, docs/physics.md §13). Our ash profile (fitted to Table 1
     # and Table 5 at 640 kg/m^3, a thin 22.7 mm handle) gives 149 Hz: 12 % below 170.
     # The band asserted is the model's honest figure, +/-3 Hz.
     f = bending_frequencies(assemble(load_bat("ash"), node_positions(load_bat("ash"))), None, 3)

@@ -85,7 +85,7 @@ def test_both_speeds_zero(capsys) -> None:
 def test_wall_json(capsys) -> None:
     data = run_json(capsys, "wall", "--ball", "traditional", "--speed", "26.8")
     assert {"peak_force_N", "contact_time_ms", "cor", "energy"} <= data.keys()
-    # The MLB ball specification (notes/physics.md 1.3): COR 0.514-0.578 near 26 m/s.
+    # The MLB ball specification (docs/physics.md §13): COR 0.514-0.578 near 26 m/s.
     assert 0.514 <= data["cor"] <= 0.578
     heavy = run_json(capsys, "wall", "--ball", "traditional", "--speed", "26.8", "--mass", "1")
     # A 1 kg free mass recoils: the relative COR differs from the wall's but stays physical.

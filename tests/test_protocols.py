@@ -15,7 +15,7 @@ def test_stationary_bat_certification(capsys, tmp_path) -> None:
     summary = data["summary"]
     assert summary["valid_hits"] == 2 and summary["location_mm"] in (650.0, 700.0)
     # The NCAA's 0.500 limit sits "slightly higher than the best wood bats" at 61 m/s
-    # (notes/physics.md 1.2); at 40 m/s the ball itself restitutes more, so a wood bat's
+    # (docs/physics.md §13); at 40 m/s the ball itself restitutes more, so a wood bat's
     # BBCOR lies around 0.45-0.60. e_A = (BBCOR - r) / (1 + r) with r ~ 0.2 at 700 mm.
     bb = summary["bbcor"]["mean"]
     assert 0.45 < bb < 0.60

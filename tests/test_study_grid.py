@@ -1,4 +1,4 @@
-"""The grid syntax of DESIGN.md (`START:STOP:STEP`, comma lists) for --locations and --walls."""
+"""The grid syntax of docs/design.md (`START:STOP:STEP`, comma lists) for --locations, --walls."""
 
 from __future__ import annotations
 

@@ -37,7 +37,7 @@ def test_energy_ledger_closes(ball, speed: float, mass: float | None) -> None:  
 
 
 def test_traditional_ball_at_60_mph_in_the_expected_bands() -> None:
-    # physics.md 2.6 brackets a traditional ball on a rigid flat at 25-27 m/s at 10-17 kN and
+    # docs/physics.md §13 brackets a traditional ball on a rigid flat at 25-27 m/s at 10-17 kN and
     # 0.8-1.2 ms (Hertz at G0 and Ginf: 16.7 kN / 0.86 ms and 11.3 kN / 1.26 ms). A baseball's
     # COR at this speed is ~0.55 (MLB: 0.514-0.578 at 25.9 m/s on ash, which gives a little);
     # Table 3's constants were fitted to such tests, so 0.50-0.65 on a rigid wall.

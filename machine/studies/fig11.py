@@ -67,7 +67,7 @@ def run(ctx: StudyContext) -> StudyOutput:
                     "mesh": s.mesh},
         rows=curve_rows(curves, ids), derived=derived, checks=checks,
         notes=["COR = (v_h - omega2 r) / (v_p + omega1 r) with omega2 the bat's rigid rotation "
-               "after the impact (Eq 7 in DESIGN.md's signs); the ratio depends on the grid: "
+               "after the impact (Eq 7 in docs/design.md's signs); the ratio depends on the grid: "
                "inside 450 mm the COR approaches 0 and the ratio grows without bound."],
         figure=_figure(curves, list(yours)),
     )

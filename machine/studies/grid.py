@@ -1,7 +1,7 @@
 """The studies' grids: locations on the hitting surface, wall thicknesses.
 
 The syntax (`START:STOP:STEP` or `a,b,c`) is machine/grid.py's, shared by every command.
-Locations are mm from the knob (DESIGN.md); wall thicknesses are mm.
+Locations are mm from the knob (docs/design.md §4); wall thicknesses are mm.
 """
 
 from __future__ import annotations
