@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(BIN)/batrig demo
 
 test: $(STAMP)
-	$(BIN)/ruff check solver plc machine tests bench tools
+	$(BIN)/ruff check solver plc machine tests bench tools examples
 	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: $(STAMP)
@@ -28,7 +28,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_session.py 1000
 
 lint: $(STAMP)
-	$(BIN)/ruff check solver plc machine tests bench tools
+	$(BIN)/ruff check solver plc machine tests bench tools examples
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
