@@ -115,6 +115,9 @@ class RealtimeMachine:
             self._proc.kill()
             out, err = self._proc.communicate()
             raise BatrigError(f"batrig machine run did not stop within {timeout_s:g} s") from None
+        if self._proc.returncode == -signal.SIGINT:
+            raise BatrigError("batrig machine run was stopped before it had started: it needs "
+                              "a later epoch here (start_delay_s)")
         if self._proc.returncode != 0:
             last = (err.strip().splitlines() or ["no message"])[-1]
             raise BatrigError(f"batrig machine run exited {self._proc.returncode}: {last}")

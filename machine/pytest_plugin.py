@@ -94,13 +94,17 @@ def batrig_machine(request: pytest.FixtureRequest) -> Iterator[LockstepMachine]:
     """
     from solver.ball import load_ball
     from solver.bat import load_bat
+    from solver.errors import BatrigError
 
     from .config import load_machine
     from .hil_lockstep import LockstepMachine
 
     o = machine_options(request)
-    with LockstepMachine(load_machine(o["machine"]), load_bat(o["bat"]), load_ball(o["ball"]),
-                         seed=o["seed"]) as m:
+    try:
+        models = load_machine(o["machine"]), load_bat(o["bat"]), load_ball(o["ball"])
+    except BatrigError as exc:  # a wrong name in the options: one line, not a traceback
+        pytest.fail(f"batrig: {exc}", pytrace=False)
+    with LockstepMachine(*models, seed=o["seed"]) as m:
         yield m
 
 
@@ -167,5 +171,10 @@ def batrig_calibrations(tmp_path_factory: pytest.TempPathFactory) -> Calibration
 def batrig_plc_config(request: pytest.FixtureRequest, batrig_calibrations: Calibrations) -> Path:
     """Path of the PLC configuration TOML `batrig machine calibrate --write` gives for the
     test's bat and machine (calibrated once per pytest session for each pair)."""
+    from solver.errors import BatrigError
+
     o = machine_options(request)
-    return batrig_calibrations.path(str(o["bat"]), str(o["machine"]))
+    try:
+        return batrig_calibrations.path(str(o["bat"]), str(o["machine"]))
+    except BatrigError as exc:
+        pytest.fail(f"batrig: {exc}", pytrace=False)
