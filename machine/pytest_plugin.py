@@ -73,13 +73,13 @@ def machine_options(request: pytest.FixtureRequest) -> dict[str, Any]:
     if marker is not None:
         unknown = set(marker.kwargs) - set(OPTIONS)
         if unknown:
-            raise pytest.UsageError(f"@pytest.mark.batrig: unknown {', '.join(sorted(unknown))}"
-                                    f"; allowed: {', '.join(OPTIONS)}")
+            pytest.fail(f"@pytest.mark.batrig: unknown {', '.join(sorted(unknown))}; allowed: "
+                        f"{', '.join(OPTIONS)}", pytrace=False)
         out.update(marker.kwargs)
     try:
         out["seed"] = int(out["seed"])
     except ValueError:
-        raise pytest.UsageError(f"batrig seed '{out['seed']}' is not an integer") from None
+        pytest.fail(f"batrig seed '{out['seed']}' is not an integer", pytrace=False)
     return out
 
 

@@ -120,24 +120,36 @@ def test_options_and_the_marker_choose_the_machine(tmp_path) -> None:
     (tmp_path / "test_inner.py").write_text(textwrap.dedent("""
         import pytest
 
-        def test_from_the_command_line(batrig_machine):
-            assert batrig_machine.rig.seed == 7
-            assert batrig_machine.bat_model.name == "ash"
+        def test_from_the_ini_file_and_the_command_line(batrig_machine):
+            assert batrig_machine.rig.seed == 7  # the command line's, over the ini file's
+            assert batrig_machine.bat_model.name == "reinforced"  # the ini file's
 
         @pytest.mark.batrig(seed=3, bat="aluminum")
         def test_from_the_marker(batrig_machine):
             assert batrig_machine.rig.seed == 3
             assert batrig_machine.bat_model.name == "aluminum"
+
+        @pytest.mark.batrig(bat="balsa")
+        def test_a_bat_not_in_the_catalogue(batrig_machine):
+            pass
+
+        @pytest.mark.batrig(seed="x")
+        def test_a_seed_not_a_number(batrig_machine):
+            pass
+
+        @pytest.mark.batrig(colour="red")
+        def test_a_marker_keyword_not_known(batrig_machine):
+            pass
     """))
-    res = run_pytest(["--batrig-seed", "7", "test_inner.py"], tmp_path)
-    assert res.returncode == 0, res.stdout + res.stderr
-    bad = run_pytest(["--batrig-seed", "x", "test_inner.py"], tmp_path)
-    assert bad.returncode != 0 and "batrig seed 'x' is not an integer" in bad.stdout + bad.stderr
-    bad = run_pytest(["--batrig-bat", "balsa", "test_inner.py::test_from_the_command_line"],
-                     tmp_path)
-    text = bad.stdout + bad.stderr
-    assert bad.returncode != 0 and "batrig: unknown bat 'balsa'" in text
-    assert "Traceback" not in text and "raise " not in text  # one line says what is wrong
+    (tmp_path / "pytest.ini").write_text("[pytest]\nbatrig_bat = reinforced\nbatrig_seed = 5\n")
+    res = run_pytest(["--batrig-seed", "7", "-rA", "test_inner.py"], tmp_path)
+    text = res.stdout + res.stderr
+    assert "2 passed, 3 errors" in text, text
+    # a wrong value is one line naming it and what is allowed, no traceback
+    assert "batrig: unknown bat 'balsa': use one of" in text
+    assert "batrig seed 'x' is not an integer" in text
+    assert "@pytest.mark.batrig: unknown colour; allowed: bat, ball, machine, seed" in text
+    assert "Traceback" not in text and "raise " not in text
 
 
 # ------------------------------------------------------------- the real-time fixture
