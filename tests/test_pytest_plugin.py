@@ -172,18 +172,21 @@ def test_the_realtime_machine_is_heard_and_its_figures_collected(tmp_path) -> No
             rt.wait_for_epoch()
             nodes = {{m.senders[0] for m in db.messages}} - {{"PLC"}}
             wanted = {{f"Heartbeat_{{n}}" for n in nodes}}
-            seen = {{}}
+            seen, operational = {{}}, set()
             # 2 s at least; longer if the machine's process came up after the epoch (on a
-            # loaded machine), until every node's heartbeat (every 100 ms) has been heard
-            while rt.session_ns() < 2e9 or (rt.session_ns() < 20e9 and not wanted <= set(seen)):
+            # loaded machine), until every node's heartbeat (every 100 ms) has said
+            # operational (its first says boot-up)
+            while rt.session_ns() < 2e9 or (rt.session_ns() < 30e9
+                                            and not wanted <= operational):
                 msg = bus.recv(timeout=0.1)
                 if msg is None:
                     continue
                 name = db.get_message_by_frame_id(msg.arbitration_id).name
                 seen[name] = db.decode_message(msg.arbitration_id, msg.data,
                                                decode_choices=False)
-            assert wanted <= set(seen), sorted(seen)
-            assert seen["Heartbeat_VALVE"]["State"] == 5  # operational
+                if name in wanted and seen[name]["State"] == 5:
+                    operational.add(name)
+            assert wanted <= operational, (sorted(seen), sorted(operational))
             assert rt.running and rt.result is None  # the fixture's teardown stops it
 
         def teardown_module():
