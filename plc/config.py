@@ -24,6 +24,14 @@ FORMAT = "batrig-plc-config"
 VERSION = 1
 SWITCH_CHANNELS = ("home", "progress", "impact_zone", "brake_zone", "overtravel")
 GATE_CHANNELS = ("in_a", "in_b", "out_a", "out_b")
+# The scan watchdog: a scan longer than this faults SCAN_OVERRUN. Real PLCs set it as a
+# multiple of the cycle (a CODESYS task's watchdog, an S7's cycle monitoring time), long
+# enough that the odd slow cycle passes, short enough that a stuck program is caught
+# before the machine outruns it: 10 cycles of the default 1 ms scan. At the fastest
+# calibrated swing (~45 m/s at 0.6 m, ~75 rad/s) the bat turns ~43 deg in 10 ms, a third
+# of the ~130 deg between the brake-zone switch and the hard stop: a 10 ms scan still
+# brakes in time, a longer one is a fault.
+WATCHDOG_MS = 10.0
 
 
 @dataclass(frozen=True)
@@ -97,6 +105,7 @@ class PlcConfig:
     pitch: tuple[PitchPoint, ...]
     sensing: Sensing
     notes: str = field(default="", compare=False)
+    watchdog_ms: float = WATCHDOG_MS  # the longest scan before SCAN_OVERRUN (ms)
 
     def __post_init__(self) -> None:
         _check_table(self.swing, "pressure_bar", "swing_speed_mps", "swing")
@@ -168,11 +177,12 @@ class PlcConfig:
 # What a value may be, by the unit its name ends in: beyond these no machine goes (and
 # the program's arithmetic on times in ns stays finite). Bars and rpm are also what the
 # regulator's and the wheels' command frames can carry.
-_RANGES = {"_s": (0.0, 60.0), "_deg": (-720.0, 720.0), "_mm": (-10_000.0, 10_000.0),
-           "_bar": (0.0, 10.0), "_rpm": (0.0, 6000.0), "_mps": (0.0, 600.0),
+_RANGES = {"_s": (0.0, 60.0), "_ms": (0.0, 60_000.0), "_deg": (-720.0, 720.0),
+           "_mm": (-10_000.0, 10_000.0), "_bar": (0.0, 10.0), "_rpm": (0.0, 6000.0),
+           "_mps": (0.0, 600.0),
            "_per_m": (0.0, 1.0), "tolerance": (0.0, 1.0)}
 _POSITIVE = {"swing_speed_mps", "pitch_speed_mps", "wheel_rpm", "ball_radius_mm",
-             "swing_radius_mm", "max_pressure_bar", "swing_timeout_s"}  # divided by
+             "swing_radius_mm", "max_pressure_bar", "swing_timeout_s", "watchdog_ms"}  # divided by
 
 
 def _check_value(name: str, value: float, where: str) -> None:
@@ -194,7 +204,7 @@ def _check_ranges(cfg: PlcConfig) -> None:
         for name in type(obj).__dataclass_fields__:
             value = getattr(obj, name)
             if isinstance(value, float | int) and not isinstance(value, bool):
-                _check_value(name, float(value), where)
+                _check_value(name, float(value), "[runtime]" if name == "watchdog_ms" else where)
     for where, table, unit in (("[geometry.switch_deg]", cfg.switch_deg, "_deg"),
                                ("[sensing.switch_end_deg]", cfg.sensing.switch_end_deg, "_deg"),
                                ("[sensing.gate_mm]", cfg.sensing.gate_mm, "_mm")):
@@ -287,12 +297,14 @@ def config_from_dict(data: dict[str, Any]) -> PlcConfig:
     geo = data.get("geometry", {})
     tim = data.get("timing", {})
     sen = data.get("sensing", {})
+    run = data.get("runtime", {})
     sw = geo.get("switch_deg", {}) if isinstance(geo, dict) else {}
     ends = sen.get("switch_end_deg", {}) if isinstance(sen, dict) else {}
     gates = sen.get("gate_mm", {}) if isinstance(sen, dict) else {}
-    if not all(isinstance(t, dict) for t in (src, geo, tim, sw, sen, ends, gates)):
+    if not all(isinstance(t, dict) for t in (src, geo, tim, sw, sen, ends, gates, run)):
         raise PlcConfigError(
-            "[source], [geometry], [timing], [sensing] and their sub-tables must be tables"
+            "[source], [geometry], [timing], [sensing], [runtime] and their sub-tables "
+            "must be tables"
         )
     return PlcConfig(
         bat=str(src.get("bat", "")),
@@ -318,6 +330,9 @@ def config_from_dict(data: dict[str, Any]) -> PlcConfig:
             bat_diameter_mm=_pairs(sen, "bat_diameter_mm", "[sensing]"),
         ),
         notes=str(src.get("notes", "")),
+        # a file from before the watchdog was configurable gets the default
+        watchdog_ms=_num(run, "watchdog_ms", "[runtime]") if "watchdog_ms" in run
+        else WATCHDOG_MS,
     )
 
 
@@ -367,6 +382,8 @@ def dumps(cfg: PlcConfig) -> str:
         "[geometry.switch_deg]  # where each proximity switch's target begins",
     ]
     lines += [f"{k} = {_fmt(v)}" for k, v in cfg.switch_deg.items()]
+    lines += ["", "[runtime]  # the scan cycle",
+              f"watchdog_ms = {_fmt(cfg.watchdog_ms)}  # a longer scan faults SCAN_OVERRUN"]
     lines += ["", "[timing]  # seconds"]
     lines += [f"{k} = {_fmt(getattr(cfg.timing, k))}" for k in Timing.__dataclass_fields__]
     sen = cfg.sensing

@@ -16,3 +16,7 @@ class PlcError(Exception):
 
 class PlcConfigError(PlcError, ValueError):
     """A PLC configuration file is unreadable, incomplete or inconsistent."""
+
+
+class PlcNotReadyError(PlcError):
+    """The real-time loop's set-up was not done when its epoch came."""

@@ -6,22 +6,31 @@ cycles on the wall clock with absolute deadlines (no drift), the way OpenPLC's l
 with clock_nanosleep, and keeps scan-time statistics and overruns. The program only sees
 the process image, so the same program runs against the emulator, a replayed log or a
 real adapter.
+
+On the wall clock the first scans must be as quick as the rest: `prepare()` builds every
+frame's encoder and decoder before the epoch (a FrameLayout compiles Python source, ~0.5
+ms each: built lazily, the first frames of ~30 kinds made the first scans overrun), and
+the loop keeps the garbage collector to its idle time (plc.gcslack).
 """
 
 from __future__ import annotations
 
-import statistics
+import math
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import can
-from cantools.database.can import Database
+from cantools.database.can import Database, Message
 
+from .errors import PlcNotReadyError
 from .fieldbus import NMT_OPERATIONAL, database, heartbeat_name
+from .gcslack import SlackCollector
+from .histogram import Histogram
 from .image import ProcessImage
 from .packing import FrameLayout
+from .rtpolicy import realtime
 
 MS_NS = 1_000_000
 
@@ -35,27 +44,36 @@ class Program(Protocol):
 
 @dataclass
 class ScanStats:
-    """Scan timing of a free-running runtime (ns)."""
+    """Scan timing of a free-running runtime, in fixed-size histograms (ns, 1 us buckets
+    below 64 us, 1/32 of the value above: see plc.histogram)."""
 
     scans: int = 0
     overruns: int = 0  # scans that finished after their deadline
-    durations_ns: list[int] = field(default_factory=list)
-    lateness_ns: list[int] = field(default_factory=list)  # start time - deadline
+    watchdog_trips: int = 0  # scans longer than the watchdog (the program faults on them)
+    durations: Histogram = field(default_factory=Histogram)
+    lateness: Histogram = field(default_factory=Histogram)  # start time - deadline
+    gc: SlackCollector = field(default_factory=SlackCollector)
+    watchdog_ns: int = 0
+    policy: dict[str, Any] = field(default_factory=dict)  # what rtpolicy was granted
+    ready_before_epoch_ns: int | None = None  # set-up's margin, when an epoch was given
 
-    def summary(self) -> dict[str, float]:
-        """Mean, median, max scan time and jitter (ms), and the overrun count."""
-        if not self.durations_ns:
-            return {"scans": 0, "overruns": 0}
-        late = self.lateness_ns or [0]
-        return {
-            "scans": self.scans,
-            "overruns": self.overruns,
-            "scan_mean_ms": statistics.fmean(self.durations_ns) / MS_NS,
-            "scan_median_ms": statistics.median(self.durations_ns) / MS_NS,
-            "scan_max_ms": max(self.durations_ns) / MS_NS,
-            "jitter_median_ms": statistics.median(late) / MS_NS,
-            "jitter_max_ms": max(late) / MS_NS,
-        }
+    def summary(self) -> dict[str, Any]:
+        """Scan time and jitter (ms: p50, p99, max, mean), overruns, GC, watchdog, policy."""
+        out: dict[str, Any] = {"scans": self.scans, "overruns": self.overruns,
+                               "watchdog_trips": self.watchdog_trips,
+                               "watchdog_ms": self.watchdog_ns / MS_NS}
+        if self.durations.count:
+            d, late = self.durations, self.lateness
+            out |= {
+                "scan_mean_ms": d.mean() / MS_NS,
+                "scan_median_ms": d.percentile(50) / MS_NS,
+                "scan_max_ms": float(d.max) / MS_NS,  # type: ignore[arg-type]
+                "jitter_median_ms": late.percentile(50) / MS_NS,
+                "jitter_max_ms": float(late.max) / MS_NS,  # type: ignore[arg-type]
+            } | d.summary_ms("scan") | late.summary_ms("jitter")
+        if self.ready_before_epoch_ns is not None:
+            out["ready_before_epoch_ms"] = self.ready_before_epoch_ns / MS_NS
+        return out | self.gc.summary() | {"rt_policy": self.policy}
 
 
 class ScanRuntime:
@@ -73,6 +91,9 @@ class ScanRuntime:
     ) -> None:
         if scan_ns <= 0:
             raise ValueError(f"scan time {scan_ns} ns must be > 0")
+        if not watchdog_ns >= scan_ns:
+            raise ValueError(f"watchdog {watchdog_ns} ns must be at least the scan time "
+                             f"{scan_ns} ns")
         self.bus = bus
         self.program = program
         self.scan_ns = scan_ns
@@ -81,10 +102,23 @@ class ScanRuntime:
         self._layouts: dict[str, FrameLayout] = {}  # the output frames' encoders by name
         self.heartbeat_ns = heartbeat_ns
         self.max_frames = max_frames_per_scan
-        self.stats = ScanStats()
         self.watchdog_ns = watchdog_ns
+        self.stats = ScanStats(watchdog_ns=watchdog_ns)
         self._next_heartbeat_ns = 0
         self.sent: int = 0
+
+    def prepare(self, layouts: dict[str, FrameLayout] | None = None) -> dict[str, FrameLayout]:
+        """Build and exercise every frame's encoder and decoder now, not in the first scans.
+
+        layouts: those another runtime on the same database prepared (shared, not rebuilt).
+        Returns this runtime's layouts by frame name.
+        """
+        for msg in self.db.messages:
+            lay = (layouts or {}).get(msg.name) or FrameLayout(msg)
+            self._layouts[msg.name] = lay
+            self.image._layouts[msg.frame_id] = lay
+            _exercise(lay)
+        return self._layouts
 
     def _drain(self) -> list[can.Message]:
         frames: list[can.Message] = []
@@ -135,34 +169,78 @@ class ScanRuntime:
 
     def run_realtime(self, duration_s: float | None = None,
                      stop: threading.Event | None = None,
-                     epoch_ns: int | None = None) -> ScanStats:
+                     epoch_ns: int | None = None, rt: bool = False) -> ScanStats:
         """Scan on the wall clock with absolute deadlines until duration_s or stop is set.
 
         epoch_ns: the controller's time zero on CLOCK_MONOTONIC (system-wide on Linux), so
         that processes started apart share one session clock (default: now). The loop
-        waits for it when it lies ahead.
+        waits for it when it lies ahead; PlcNotReadyError when it has passed before the set-up
+        (prepare() first, garbage frozen) is done. rt: ask for a real-time policy
+        (plc.rtpolicy) while the loop runs; what was granted is in the stats.
         """
-        start = time.monotonic_ns() if epoch_ns is None else epoch_ns
-        while time.monotonic_ns() < start:
-            time.sleep(min(0.01, (start - time.monotonic_ns()) * 1e-9))
+        collector = self.stats.gc
+        with collector.deferred_collection(), realtime(rt) as granted:
+            self.stats.policy = granted.as_dict()
+            ready = time.monotonic_ns()
+            if epoch_ns is not None and ready >= epoch_ns:
+                raise PlcNotReadyError(
+                    f"not ready at the epoch: set-up done {(ready - epoch_ns) * 1e-6:.1f} ms "
+                    "after --epoch-ns; give an epoch further ahead")
+            if epoch_ns is not None:
+                self.stats.ready_before_epoch_ns = epoch_ns - ready
+            start = ready if epoch_ns is None else epoch_ns
+            while (left := start - time.monotonic_ns()) > 0:
+                time.sleep(min(0.01, left * 1e-9))
+            self._loop(start, duration_s, stop)
+        return self.stats
+
+    def _loop(self, start: int, duration_s: float | None, stop: threading.Event | None) -> None:
+        stats, collector = self.stats, self.stats.gc
         deadline = start
         end = None if duration_s is None else start + int(duration_s * 1e9)
         while (stop is None or not stop.is_set()) and (end is None or deadline < end):
             now = time.monotonic_ns()
-            self.stats.lateness_ns.append(max(0, now - deadline))
+            stats.lateness.record(now - deadline)
             self.scan(now - start)
             done = time.monotonic_ns()
-            self.stats.durations_ns.append(done - now)
-            self.stats.scans += 1
+            stats.durations.record(done - now)
+            stats.scans += 1
             deadline += self.scan_ns
             if done > deadline:
-                self.stats.overruns += 1
+                stats.overruns += 1
                 if done - now > self.watchdog_ns:
+                    stats.watchdog_trips += 1
                     self.image.overruns += 1  # the watchdog: the program faults next scan
                 # Skip the missed cycles rather than bursting to catch up.
                 missed = (done - deadline) // self.scan_ns + 1
                 deadline += missed * self.scan_ns
+            collector.collect_in_slack(deadline - time.monotonic_ns())
             wait = deadline - time.monotonic_ns()
             if wait > 0:
                 time.sleep(wait * 1e-9)
-        return self.stats
+
+
+def _probe_values(msg: Message) -> dict[str, float]:
+    """A value for every signal that its frame can carry: 0, or the nearest of its range."""
+    out = {}
+    for sig in msg.signals:
+        lo = -math.inf if sig.minimum is None else sig.minimum
+        hi = math.inf if sig.maximum is None else sig.maximum
+        out[sig.name] = min(max(0, lo), hi)
+    return out
+
+
+def _exercise(lay: FrameLayout) -> None:
+    """Encode and decode one frame of the layout: every path the loop uses runs once."""
+    values = _probe_values(lay.definition)
+    data = lay.encode_strict(values)
+    lay.encode(values)
+    lay.decode(data)
+    lay.decode(bytes(data) + b"\0")  # a longer payload: cut to the frame's length
+    # and the refusals: a short payload (cantools decodes and raises), an output that
+    # cannot be encoded (cantools raises; the program faults OUTPUT_INVALID)
+    for refused in (lambda: lay.decode(data[:-1]), lambda: lay.encode_strict({})):
+        try:
+            refused()
+        except Exception:  # noqa: BLE001, S110 - cantools raises several kinds, all expected
+            pass
