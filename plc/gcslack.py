@@ -6,8 +6,9 @@ longest). Here the objects that live for the whole run (modules, the DBC, the pr
 are frozen after set-up (gc.freeze: never scanned again), automatic collection is off
 while the loop runs, and the loop calls `collect_in_slack` after each scan with the time
 left before its next deadline: the generation that is due is collected only when it fits,
-judged by the longest collection of that generation seen so far. Collections are counted,
-and so are automatic ones (gc.callbacks), which must stay at zero.
+judged by the longest collection of that generation seen so far, else the highest younger
+one that fits. Collections are counted, so are the deferred ones, and so are automatic
+ones (gc.callbacks), which must stay at zero.
 """
 
 from __future__ import annotations
@@ -18,10 +19,11 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-# First guesses of a collection's time (ns) by generation, before one has been timed;
-# what one takes on the loaded 2-core machine this runs on, after freeze(), was measured
-# at 20-60 us (gen 0), 50-150 us (gen 1), 0.3-2 ms (gen 2).
-FIRST_GUESS_NS = (200_000, 500_000, 3_000_000)
+# First guesses of a collection's time (ns) by generation, before one has been timed:
+# after freeze(), with everything `batrig plc` imports, 7000 new objects of cycles took
+# 110 us to collect in gen 0, 140 us in gen 1, 0.4-0.7 ms in gen 2 (loaded 2-core
+# machine); a gen 0 of the default 700 objects takes a tenth of that.
+FIRST_GUESS_NS = (100_000, 200_000, 1_000_000)
 MARGIN = 2.0  # a collection runs only if the time left is this many times its longest
 
 
@@ -65,12 +67,16 @@ class SlackCollector:
         return 2 if c2 >= t2 and c1 >= t1 else 1 if c1 >= t1 else 0
 
     def collect_in_slack(self, time_left_ns: int) -> None:
-        """Collect the due generation if it fits in time_left_ns (ns), else count it deferred."""
-        gen = self.due()
-        if gen is None:
+        """Collect the due generation if it fits in time_left_ns (ns), else a younger one that
+        does (the due one counted deferred)."""
+        due = self.due()
+        if due is None:
             return
-        if time_left_ns < MARGIN * self.longest_ns[gen]:
+        gen = next((g for g in range(due, -1, -1)
+                    if time_left_ns >= MARGIN * self.longest_ns[g]), None)
+        if gen != due:
             self.deferred += 1
+        if gen is None:
             return
         self._ours = True
         t0 = time.monotonic_ns()
