@@ -122,21 +122,25 @@ def test_realtime_policy_is_undone() -> None:
 
 
 def test_alone_on_udp_multicast_it_starts_without_overrun(cfg_path) -> None:
-    # The PLC in its own process for 2 s with no machine: a host reset at the start takes
-    # it out of STOPPED (where no fault is raised), so that a slow first scan would show as
-    # SCAN_OVERRUN. With no field node on the bus, the fault it must raise is
-    # HEARTBEAT_LOST, after its 1 s start-up grace. The watchdog is 5 ms: the first scans
-    # took 5.6-12 ms when the frame codecs were built in them, 0.8-1.6 ms at most now.
+    # The PLC in its own process for 2 s with no machine: a host reset sent just before
+    # the epoch waits in its socket and takes it out of STOPPED (where no fault is raised)
+    # in its first scan, so that a slow first scan shows as SCAN_OVERRUN in the second.
+    # With no field node on the bus, the fault it must raise is HEARTBEAT_LOST, after its
+    # 1 s start-up grace. The watchdog is 3 ms: with the frame codecs built in the first
+    # scans, the longest scan of such a run was 4.2-7.2 ms (three runs); prepared, 0.8-1.4
+    # ms (seven runs, loaded 2-core machine).
     group = f"239.74.{random.randint(164, 250)}.{random.randint(1, 250)}"
     port = random.randint(44000, 44999)
-    epoch = time.monotonic_ns() + 8_000_000_000  # set-up: imports, codecs, the rehearsal
+    # Set-up (importing `batrig`'s CLI, ~6 s of it scipy's, under load; the codecs; the
+    # rehearsal) took up to 8 s on the loaded 2-core machine.
+    epoch = time.monotonic_ns() + 15_000_000_000
     plc = subprocess.Popen([EXE, "plc", "--interface", "udp_multicast", "--channel",
                             f"{group}:{port}", "--config", str(cfg_path), "--epoch-ns",
-                            str(epoch), "--duration", "2", "--watchdog-ms", "5", "--json"],
+                            str(epoch), "--duration", "2", "--watchdog-ms", "3", "--json"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     host = can.Bus(interface="udp_multicast", channel=group, port=port)
     try:
-        while time.monotonic_ns() < epoch + 20 * MS_NS:
+        while time.monotonic_ns() < epoch - 100 * MS_NS:
             time.sleep(0.005)
         spec = database().get_message_by_name("HostCommand")
         frame = can.Message(arbitration_id=spec.frame_id, is_extended_id=False,
