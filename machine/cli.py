@@ -6,6 +6,7 @@ group and turns a user's mistake into one line on stderr and exit status 2.
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 import click
@@ -13,40 +14,45 @@ import click
 from plc.errors import PlcError
 from solver.errors import BatrigError
 
-from . import (
-    cli_bats,
-    cli_hil,
-    cli_impact,
-    cli_log,
-    cli_machine,
-    cli_plc,
-    cli_replay,
-    cli_session,
-    cli_study,
-)
+# Each command: the module that defines it and its name there. A command's module is
+# imported when the command runs (or is listed by --help): `batrig plc` must be ready at
+# its epoch, and importing every command's module (scipy, numba: ~6 s on a loaded 2-core
+# machine) would take most of that.
+COMMANDS = {
+    "bat": ("cli_bats", "bat"),
+    "bend": ("cli_bats", "bend"),
+    "demo": ("cli_bats", "demo"),
+    "impact": ("cli_impact", "impact"),
+    "wall": ("cli_impact", "wall"),
+    "fit-ball": ("cli_impact", "fit_ball_command"),
+    "machine": ("cli_hil", "machine_group"),  # cli_machine's group, with cli_hil's `run`
+    "plc": ("cli_plc", "plc_command"),
+    "session": ("cli_session", "session_command"),
+    "study": ("cli_study", "study"),
+    "log": ("cli_log", "log"),
+    "replay": ("cli_replay", "replay_command"),
+    "host": ("cli_hil", "host_command"),
+}
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class LazyGroup(click.Group):
+    """A click group whose commands are imported on first use."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        """Every command's name, in the order above."""
+        return list(COMMANDS)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        """The command of that name, its module imported now; None if there is none."""
+        entry = COMMANDS.get(cmd_name)
+        if entry is None:
+            return None
+        return getattr(importlib.import_module(f"{__package__}.{entry[0]}"), entry[1])
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 def cli() -> None:
     """batrig: a virtual bat-testing machine (Smith, Shenoy & Axtell 2001)."""
-
-
-for command in (
-    cli_bats.bat,
-    cli_bats.bend,
-    cli_bats.demo,
-    cli_impact.impact,
-    cli_impact.wall,
-    cli_impact.fit_ball_command,
-    cli_machine.machine,
-    cli_plc.plc_command,
-    cli_session.session_command,
-    cli_study.study,
-    cli_log.log,
-    cli_replay.replay_command,
-    cli_hil.host_command,
-):
-    cli.add_command(command)
 
 
 def main(argv: list[str] | None = None) -> None:

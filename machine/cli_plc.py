@@ -6,6 +6,7 @@ import json
 import math
 import signal
 import threading
+import time
 from pathlib import Path
 
 import can
@@ -15,11 +16,7 @@ from plc.config import PlcConfig, load_config
 from plc.rehearsal import rehearse
 from plc.runtime import MS_NS, ScanRuntime
 from plc.sequence import ShotSequence
-from solver.bat import load_bat
 from solver.errors import BatrigError
-
-from .calibrate import calibrate, plc_config
-from .config import load_machine
 
 
 def open_bus(interface: str, channel: str, bitrate: int | None) -> can.BusABC:
@@ -48,6 +45,12 @@ def open_bus(interface: str, channel: str, bitrate: int | None) -> can.BusABC:
 
 def default_config() -> PlcConfig:
     """The configuration `batrig machine calibrate --bat ash` writes for the default machine."""
+    # imported here: a PLC given its --config does not wait for the machine's modules
+    from solver.bat import load_bat
+
+    from .calibrate import calibrate, plc_config
+    from .config import load_machine
+
     machine = load_machine()
     bat = load_bat("ash")
     return plc_config(calibrate(machine, bat), machine, bat)
@@ -82,6 +85,7 @@ def plc_command(interface: str, channel: str, bitrate: int | None, config_path: 
                 scan_ms: float, duration: float | None, epoch_ns: int | None,
                 watchdog_ms: float | None, rt: bool, as_json: bool) -> None:
     """Run the PLC program free-running on a CAN bus; print scan statistics at the end."""
+    began = time.monotonic_ns()
     cfg = load_config(config_path) if config_path is not None else default_config()
     if watchdog_ms is None:
         check_watchdog(cfg.watchdog_ms, scan_ms, f"{config_path or 'the default config'}:")
@@ -105,6 +109,8 @@ def plc_command(interface: str, channel: str, bitrate: int | None, config_path: 
         bus.shutdown()
     summary = stats.summary() | {"state": program.state.name, "fault": program.fault.name,
                                  "bad_frames": runtime.image.bad_frames,
+                                 # config, bus, codecs, rehearsal: the set-up before the epoch
+                                 "setup_ms": (stats.ready_ns - began) * 1e-6,
                                  "rehearsal": rehearsal,
                                  "events": [f"{t * 1e-9:.6f} s {text}"
                                             for t, text in program.events[-12:]]}

@@ -184,8 +184,9 @@ def _middle(rows: tuple[Any, ...], key: str) -> float:
 def rehearse(cfg: PlcConfig, runtime: ScanRuntime) -> dict[str, Any]:
     """Run a throwaway copy of the sequence through its branches (see the module docstring).
 
-    runtime: the real one, prepared: its frame layouts are shared, nothing else of it is
-    used. Returns the states the copy went through, the faults it raised and the scans run.
+    runtime: the real one: its frame layouts are shared (prepared if they are not yet),
+    nothing else of it is used. Returns the states the copy went through, the faults it
+    raised, the scans run and its shot's report.
     """
     channel = f"batrig-rehearsal-{uuid.uuid4()}"
     plc_bus = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
@@ -194,7 +195,7 @@ def rehearse(cfg: PlcConfig, runtime: ScanRuntime) -> dict[str, Any]:
         program = ShotSequence(cfg)
         rt = ScanRuntime(plc_bus, program, scan_ns=runtime.scan_ns, db=runtime.db,
                          watchdog_ns=runtime.watchdog_ns)
-        layouts = rt.prepare(runtime.prepare() if not runtime._layouts else runtime._layouts)
+        layouts = rt.prepare(runtime.prepare())
         field = _Field(field_bus, cfg, layouts)
         return _script(cfg, rt, program, field)
     finally:

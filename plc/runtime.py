@@ -56,6 +56,7 @@ class ScanStats:
     watchdog_ns: int = 0
     policy: dict[str, Any] = field(default_factory=dict)  # what rtpolicy was granted
     ready_before_epoch_ns: int | None = None  # set-up's margin, when an epoch was given
+    ready_ns: int = 0  # CLOCK_MONOTONIC when the loop was ready to start
 
     def summary(self) -> dict[str, Any]:
         """Scan time and jitter (ms: p50, p99, max, mean), overruns, GC, watchdog, policy."""
@@ -111,8 +112,10 @@ class ScanRuntime:
         """Build and exercise every frame's encoder and decoder now, not in the first scans.
 
         layouts: those another runtime on the same database prepared (shared, not rebuilt).
-        Returns this runtime's layouts by frame name.
+        Returns this runtime's layouts by frame name; a second call returns them again.
         """
+        if layouts is None and len(self._layouts) == len(self.db.messages):
+            return self._layouts
         for msg in self.db.messages:
             lay = (layouts or {}).get(msg.name) or FrameLayout(msg)
             self._layouts[msg.name] = lay
@@ -181,7 +184,7 @@ class ScanRuntime:
         collector = self.stats.gc
         with collector.deferred_collection(), realtime(rt) as granted:
             self.stats.policy = granted.as_dict()
-            ready = time.monotonic_ns()
+            ready = self.stats.ready_ns = time.monotonic_ns()
             if epoch_ns is not None and ready >= epoch_ns:
                 raise PlcNotReadyError(
                     f"not ready at the epoch: set-up done {(ready - epoch_ns) * 1e-6:.1f} ms "

@@ -31,8 +31,9 @@ def run_three(tmp_path: Path, interface: str, channel: str, duration: float = 30
     subprocess.run([EXE, "machine", "calibrate", "--bat", "ash", "--write", str(cfg)],
                    check=True, capture_output=True)
     # All three start on this instant: late enough that each process has imported and
-    # built its part (a few seconds on a loaded 2-core machine).
-    epoch = time.monotonic_ns() + 8_000_000_000
+    # built its part (a few seconds on a loaded 2-core machine; the PLC refuses to start
+    # late, and its set-up includes a rehearsal of the sequence: 8 s was 0.2 s short).
+    epoch = time.monotonic_ns() + 15_000_000_000
     bus = ["--interface", interface, "--channel", channel, "--epoch-ns", str(epoch)]
     machine = subprocess.Popen([EXE, "machine", "run", *bus, "--duration", str(duration),
                                 "--json"], stdout=subprocess.PIPE, text=True)

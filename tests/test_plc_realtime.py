@@ -107,7 +107,7 @@ def test_the_rehearsal_goes_through_the_sequence() -> None:
     assert done["shot_valid"], done["report"]
     # The real program was not touched.
     assert program.state.name == "STOPPED" and program.events == []
-    assert len(rt._layouts) == len(database().messages)
+    assert len(rt.prepare()) == len(database().messages)
 
 
 def test_realtime_policy_is_undone() -> None:
