@@ -177,10 +177,11 @@ class ScanRuntime:
 
         epoch_ns: the controller's time zero on CLOCK_MONOTONIC (system-wide on Linux), so
         that processes started apart share one session clock (default: now). The loop
-        waits for it when it lies ahead; PlcNotReadyError when it has passed before the set-up
-        (prepare() first, garbage frozen) is done. rt: ask for a real-time policy
+        waits for it when it lies ahead; PlcNotReadyError when it has passed before the
+        set-up (prepare(), garbage frozen) is done. rt: ask for a real-time policy
         (plc.rtpolicy) while the loop runs; what was granted is in the stats.
         """
+        self.prepare()  # done already, if the caller did it (and rehearsed) before
         collector = self.stats.gc
         with collector.deferred_collection(), realtime(rt) as granted:
             self.stats.policy = granted.as_dict()

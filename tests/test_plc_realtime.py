@@ -62,9 +62,11 @@ def test_no_automatic_collection_inside_a_scan() -> None:
         bus.shutdown()
     summary = stats.summary()
     # ~500 scans x 40 cycles = 20 000 container objects: gen 0 (threshold 700) falls due
-    # ~28 times; they are collected between scans, none inside one.
+    # ~28 times (fewer scans on a loaded machine: 3 collections seen at the least); each
+    # time it is collected between scans, or deferred when there is no room: never inside.
     assert inside == [] and summary["gc_automatic"] == 0
-    assert sum(summary["gc_collections"]) >= 5 and "start" in seen
+    assert sum(summary["gc_collections"]) >= 1 and "start" in seen
+    assert sum(summary["gc_collections"]) + summary["gc_deferred"] >= 5
     assert gc.isenabled() == was_enabled and gc.get_freeze_count() == 0  # undone
 
 
