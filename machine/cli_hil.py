@@ -4,20 +4,26 @@ from __future__ import annotations
 
 import json
 import signal
+import sys
 import threading
 import time
+from pathlib import Path
 
 import click
 
+from plc.config import load_config
 from solver.ball import load_ball
 from solver.bat import load_bat
 
+from .calibrate import calibrate, plc_config
 from .cli_common import emit_json
 from .cli_machine import machine as machine_group
 from .cli_plc import open_bus
 from .config import load_machine
 from .faults import parse_fault
-from .realtime import run_host, run_machine
+from .realtime import ReadyGuard, run_host, run_machine
+from .runlog import RunLog
+from .sessionlog import open_session_log
 
 EPOCH_HELP = ("Session time zero as CLOCK_MONOTONIC ns, the same for every process of one "
               "HIL run (default: now).")
@@ -40,29 +46,63 @@ def _bus_options(fn):
               help="Seconds to run.")
 @click.option("--epoch-ns", type=int, default=None, help=EPOCH_HELP)
 @click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--mesh", type=click.Choice(["coarse", "default", "fine"]), default="coarse",
+              show_default=True, help="Ball mesh of the impact solver.")
 @click.option("--fault", "faults", multiple=True, help="Inject a fault (see `session`).")
 @click.option("--reload-feed/--no-reload-feed", default=True, show_default=True,
               help="The operator keeps the ball magazine filled (off: it runs dry).")
+@click.option("--config", "config_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="The PLC's configuration, attached to the log for replay "
+              "(default: what `machine calibrate` writes for this bat).")
+@click.option("--log", "log_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=None, help="Write the run's MCAP log (as a session's) in this folder.")
+@click.option("--rt/--no-rt", "realtime_policy", default=True, show_default=True,
+              help="Ask the OS for a real-time policy (or a better nice value).")
 @click.option("--json", "as_json", is_flag=True, help="Print the run's figures as JSON.")
 def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str,
                 ball_name: str, machine_name: str, duration: float, epoch_ns: int | None,
-                seed: int, faults: tuple[str, ...], as_json: bool,
+                seed: int, mesh: str, faults: tuple[str, ...], as_json: bool,
+                config_path: Path | None, log_dir: Path | None, realtime_policy: bool,
                 reload_feed: bool = True) -> None:
-    """Run the emulated machine's field devices in real time on a CAN bus."""
+    """Run the emulated machine's field devices in real time on a CAN bus.
+
+    All first-time work (compiling, the impact's fast path, every frame path) is done
+    before the epoch; a machine not ready by then exits 2 with one line."""
+    epoch = epoch_ns or time.monotonic_ns()
+    guard = ReadyGuard(epoch, "machine") if epoch_ns is not None else None
     m, bat, ball = load_machine(machine_name), load_bat(bat_name), load_ball(ball_name)
     injected = [parse_fault(f) for f in faults]
+    cfg = load_config(config_path) if config_path is not None else None
+    if cfg is None:
+        cfg = plc_config(calibrate(m, bat), m, bat)
     bus = open_bus(interface, channel, bitrate)
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
+    log = None
+    if log_dir is not None:
+        meta = {"bat": bat.name, "ball": ball.name, "machine": m.name, "bat_id": "",
+                "ball_lot": "", "seed": str(seed), "protocol": "realtime", "mesh": mesh,
+                "faults": ";".join(faults), "reload_feed": str(reload_feed).lower(),
+                "interface": interface, "channel": channel, "epoch_ns": str(epoch)}
+        log = RunLog(open_session_log(log_dir, meta, bat, ball, m, cfg))
+    failure: BaseException | None = None
     try:
-        stats = run_machine(m, bat, ball, bus, epoch_ns or time.monotonic_ns(), duration,
-                            seed, faults=injected, stop=stop, reload_feed=reload_feed)
+        stats = run_machine(m, bat, ball, bus, epoch, duration, seed, mesh=mesh,
+                            faults=injected, stop=stop, reload_feed=reload_feed, cfg=cfg,
+                            log=log, guard=guard, realtime_policy=realtime_policy)
+    except BaseException as exc:
+        failure = exc
+        raise
     finally:
         signal.signal(signal.SIGINT, previous)
         bus.shutdown()
-    data = dict(stats.__dict__)
+        if log is not None:
+            log.close(interrupted=failure)
+    if log is not None:
+        stats.log_path = str(log.recorder.path)
+    data = stats.as_dict()
     if as_json:
-        emit_json(data)
+        emit_json(json.loads(json.dumps(data, default=float)))
     else:
         click.echo(json.dumps(data, default=float))
 
@@ -79,14 +119,21 @@ machine_group.add_command(run_command)
 @click.option("--epoch-ns", type=int, default=None, help=EPOCH_HELP)
 @click.option("--timeout", type=click.FloatRange(min=1.0), default=60.0, show_default=True,
               help="Seconds to wait for each shot's report.")
+@click.option("--rt/--no-rt", "realtime_policy", default=True, show_default=True,
+              help="Ask the OS for a real-time policy (or a better nice value).")
 def host_command(interface: str, channel: str, bitrate: int | None, swing_speed: float,
                  pitch_speed: float, locations: tuple[float, ...], epoch_ns: int | None,
-                 timeout: float) -> None:
-    """Act as the lab's test software: request shots from a PLC on a bus, print reports."""
+                 timeout: float, realtime_policy: bool) -> None:
+    """Act as the lab's test software: request shots from a PLC on a bus, print reports.
+
+    Exit status 1 when a shot has no report or an invalid one (each says why)."""
     bus = open_bus(interface, channel, bitrate)
     try:
-        reports = run_host(bus, epoch_ns or time.monotonic_ns(),
-                           [(loc, swing_speed, pitch_speed) for loc in locations], timeout)
+        out = run_host(bus, epoch_ns or time.monotonic_ns(),
+                       [(loc, swing_speed, pitch_speed) for loc in locations], timeout,
+                       realtime_policy)
     finally:
         bus.shutdown()
-    emit_json({"shots": reports})
+    emit_json(out)
+    if not all(r["valid"] for r in out["shots"]):
+        sys.exit(1)

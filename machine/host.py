@@ -11,11 +11,29 @@ from typing import Any
 import can
 from cantools.database.errors import DecodeError
 
+from plc.faults import DESCRIPTIONS, Fault
 from plc.fieldbus import database
 from plc.shot import Reason
 from plc.states import Command, Mode, State
 
 REPORT_FRAMES = ("ShotTimes", "ShotSpeeds", "ShotResult")
+HOME_BIT = 2  # PlcStatus.Interlocks bit 2: bat home (plc/host.dbc's comment on the signal)
+
+
+def fault_name(code: int) -> str:
+    """The name of a PlcStatus.Fault code (or the number, for a code the PLC does not have)."""
+    try:
+        return Fault(code).name
+    except ValueError:
+        return str(code)
+
+
+def fault_text(code: int) -> str:
+    """What a PlcStatus.Fault code means, in words."""
+    try:
+        return DESCRIPTIONS[Fault(code)]
+    except (ValueError, KeyError):
+        return f"unknown fault code {code}"
 
 
 @dataclass
@@ -27,6 +45,8 @@ class HostClient:
     state: State = State.STOPPED
     fault: int = 0
     balls_used: int = 0
+    interlocks: int = 0
+    statuses: int = 0  # PlcStatus frames read so far (a fresh one proves the state is now)
     reports: dict[int, dict[str, dict[str, Any]]] = field(default_factory=dict)
     status_changes: list[tuple[int, str, int]] = field(default_factory=list)
     bad_frames: int = 0  # PLC frames that did not decode (logged, not acted on)
@@ -65,25 +85,42 @@ class HostClient:
         seen = []
         while (msg := self.bus.recv(timeout=0.0)) is not None:
             seen.append(msg)
-            name = self._ids.get(msg.arbitration_id)
-            if name is None:
-                continue
-            try:
-                sig = self.db.get_message_by_name(name).decode(bytes(msg.data),
-                                                               decode_choices=False)
-                state = State(int(sig["State"])) if name == "PlcStatus" else self.state
-            except (DecodeError, ValueError):  # too short, or a state the PLC does not have
-                self.bad_frames += 1
-                continue
-            if name == "PlcStatus":
-                if state != self.state or int(sig["Fault"]) != self.fault:
-                    self.status_changes.append((round(msg.timestamp * 1e9), state.name,
-                                                int(sig["Fault"])))
-                self.state, self.fault = state, int(sig["Fault"])
-                self.balls_used = int(sig["BallsUsed"])
-            else:
-                self.reports.setdefault(int(sig["ShotId"]), {})[name] = sig
+            self.take(msg)
         return seen
+
+    def take(self, msg: can.Message) -> bool:
+        """Take in one frame (read from the bus or a log); True if it was the PLC's to the
+        host and decoded."""
+        name = self._ids.get(msg.arbitration_id)
+        if name is None:
+            return False
+        try:
+            sig = self.db.get_message_by_name(name).decode(bytes(msg.data), decode_choices=False)
+            state = State(int(sig["State"])) if name == "PlcStatus" else self.state
+        except (DecodeError, ValueError):  # too short, or a state the PLC does not have
+            self.bad_frames += 1
+            return False
+        if name == "PlcStatus":
+            if state != self.state or int(sig["Fault"]) != self.fault:
+                self.status_changes.append((round(msg.timestamp * 1e9), state.name,
+                                            int(sig["Fault"])))
+            self.state, self.fault = state, int(sig["Fault"])
+            self.balls_used = int(sig["BallsUsed"])
+            self.interlocks = int(sig["Interlocks"])
+            self.statuses += 1
+        else:
+            self.reports.setdefault(int(sig["ShotId"]), {})[name] = sig
+        return True
+
+    @property
+    def bat_home(self) -> bool:
+        """The PLC's last status said the bat is at home."""
+        return bool(self.interlocks >> HOME_BIT & 1)
+
+    def status(self) -> dict[str, Any]:
+        """The PLC's last reported state and fault, for a shot that has no report."""
+        return {"plc_state": self.state.name, "plc_fault": fault_name(self.fault),
+                "plc_fault_text": fault_text(self.fault), "bat_home": self.bat_home}
 
     def report(self, shot_id: int) -> dict[str, Any] | None:
         """The complete report of a shot (all three frames), or None yet."""
