@@ -115,10 +115,12 @@ class LocalPool:
         """The backend in words, for the summary line."""
         return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}"
 
-    def map_unordered(self, points: Sequence[Point]) -> Iterator[tuple[int, Outcome]]:
-        """(index, outcome) of every point, in the order they finish."""
-        futures: dict[Future[Outcome], int] = {
-            self._pool.submit(evaluate_pinned, p): i for i, p in enumerate(points)}
+    def map_unordered(self, points: Sequence[Any],
+                      call: Callable[[Any], Any] = evaluate_pinned) -> Iterator[tuple[int, Any]]:
+        """(index, call(point)) of every point, in the order they finish; `call` must be a
+        module-level function (it is pickled to the workers) and points have describe()."""
+        futures: dict[Future[Any], int] = {
+            self._pool.submit(call, p): i for i, p in enumerate(points)}
         try:
             pending = set(futures)
             while pending:

@@ -34,15 +34,20 @@ from .points import Outcome, Point
 CACHE_FORMAT = 1  # bump when the layout of an entry changes
 
 
-def default_cache_dir() -> Path:
-    """The user's cache folder for study results (XDG on Linux, the OS's folder elsewhere)."""
+def user_cache_root() -> Path:
+    """The user's cache folder for batrig (XDG on Linux, the OS's folder elsewhere)."""
     if sys.platform == "win32":
         base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
     elif sys.platform == "darwin":
         base = Path.home() / "Library" / "Caches"
     else:
         base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "batrig" / "studies"
+    return base / "batrig"
+
+
+def default_cache_dir() -> Path:
+    """The user's cache folder for study results."""
+    return user_cache_root() / "studies"
 
 
 @functools.lru_cache(maxsize=1)
@@ -62,14 +67,14 @@ def library_versions() -> list[str]:
     return [np.__version__, scipy.__version__, numba.__version__]
 
 
-def _canonical(value: Any) -> Any:
+def canonical(value: Any) -> Any:
     """A JSON-able form of a point: dataclasses by their compared fields, tuples as lists."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        fields = {f.name: _canonical(getattr(value, f.name))
+        fields = {f.name: canonical(getattr(value, f.name))
                   for f in dataclasses.fields(value) if f.compare}
         return {"__class__": type(value).__name__, **fields}
     if isinstance(value, tuple | list):
-        return [_canonical(v) for v in value]
+        return [canonical(v) for v in value]
     if isinstance(value, float | int | str | bool) or value is None:
         return value
     raise TypeError(f"cannot hash {type(value).__name__} into a cache key")
@@ -81,7 +86,7 @@ def cache_key(point: Point) -> str:
         "format": CACHE_FORMAT,
         "solver": solver_version(),
         "libraries": library_versions(),
-        "point": _canonical(point),
+        "point": canonical(point),
     }
     text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()
