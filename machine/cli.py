@@ -23,6 +23,7 @@ from . import (
     cli_replay,
     cli_session,
     cli_study,
+    cli_surface,  # noqa: F401 - registers `machine surface`
 )
 
 

@@ -22,6 +22,7 @@ from .cli_common import MPH_PER_MPS, console, emit_json
 from .config import load_machine
 from .faults import parse_fault
 from .grid import parse_grid
+from .impactprovider import KINDS, impact_solver
 from .protocols import certify, sweep
 from .session import Session, ShotOutcome
 from .sessionlog import open_session_log, plot_hit_speeds
@@ -77,6 +78,10 @@ def check_request(machine: Any, bat: Any, cfg: Any, swing: float, pitch: float,
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--mesh", type=click.Choice(["coarse", "default", "fine"]), default="coarse",
               show_default=True, help="Ball mesh of the impact solver.")
+@click.option("--impact", "impact_kind", type=click.Choice(KINDS), default="direct",
+              show_default=True,
+              help="Who answers each contact: the FE solver (exact), or its response surface "
+                   "(built once per bat, ball and mesh; see `machine surface`).")
 @click.option("--log", "log_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("logs"), show_default=True, help="Folder for the MCAP log.")
 @click.option("--fault", "faults", multiple=True, metavar="KIND[:TARGET][@T[-T2]][=RATE]",
@@ -91,7 +96,8 @@ def session_command(bat_name: str, ball_name: str, machine_name: str, swing_spee
                     pitch_speed: float, protocol: str, locations: str, shots_per_location: int,
                     hits: int, bbcor_limit: float, bat_id: str, ball_lot: str, seed: int,
                     mesh: str, log_dir: Path, plot: bool, as_json: bool,
-                    faults: tuple[str, ...] = (), reload_feed: bool = True) -> None:
+                    faults: tuple[str, ...] = (), reload_feed: bool = True,
+                    impact_kind: str = "direct") -> None:
     """Run a test session on the emulated machine and log it to MCAP."""
     machine = load_machine(machine_name)
     bat = load_bat(bat_name)
@@ -109,12 +115,16 @@ def session_command(bat_name: str, ball_name: str, machine_name: str, swing_spee
             "swing_speed_mps": f"{swing_speed:g}", "pitch_speed_mps": f"{pitch_speed:g}",
             "locations_mm": ",".join(f"{x:g}" for x in grid), "mesh": mesh,
             "faults": ";".join(faults), "reload_feed": str(reload_feed).lower()}
+    if impact_kind != "direct":  # a direct session's log stays as it always was
+        meta["impact"] = impact_kind
+    provider = impact_solver(impact_kind, bat, ball, mesh, progress=not as_json)
     log = open_session_log(log_dir, meta, bat, ball, machine, cfg)
     shots: list[ShotOutcome] = []
     summary: dict[str, Any] = {}
     wall0 = time.perf_counter()
     with log, Session(machine, bat, ball, cfg, seed=seed, mesh=mesh,
-                      on_frame=log.can_frame, faults=injected, reload_feed=reload_feed) as s:
+                      on_frame=log.can_frame, faults=injected, reload_feed=reload_feed,
+                      impact=provider) as s:
         log.attach_session(s)
         total = len(grid) * (shots_per_location if protocol == "sweep" else 1)
         total += hits if protocol == "certify" else 0
@@ -142,6 +152,7 @@ def session_command(bat_name: str, ball_name: str, machine_name: str, swing_spee
             "simulated_s": sim_s,
             "wall_s": wall,
             "bus_load": s.rig.load.load,
+            "impact": {"kind": provider.kind, "fallbacks": provider.fallbacks},
             "time_s": s.timers.as_dict(),
             "summary": summary,
             "shots": [o.as_dict() for o in shots],

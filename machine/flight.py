@@ -16,51 +16,63 @@ from numba import njit
 G = 9.80665  # m/s^2
 
 
-@njit(cache=True)
-def _accel(v: np.ndarray, k: float, out: np.ndarray) -> None:
-    s = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    out[0] = -k * s * v[0]
-    out[1] = -k * s * v[1]
-    out[2] = -k * s * v[2] - G
+@njit(cache=True, inline="always")
+def _accel(vx: float, vy: float, vz: float, k: float) -> tuple[float, float, float]:
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)
+    return -k * s * vx, -k * s * vy, -k * s * vz - G
 
 
 @njit(cache=True)
 def integrate(pos0: np.ndarray, vel0: np.ndarray, k: float, dt: float, t_max: float,
-              y_min: float, y_max: float) -> tuple[np.ndarray, np.ndarray]:
-    """Trajectory sampled every dt (s) until Y leaves [y_min, y_max] or t_max.
+              y_min: float, y_max: float, watch_lo: float = math.nan,
+              watch_hi: float = math.nan) -> tuple[np.ndarray, np.ndarray]:
+    """Trajectory sampled every dt (s) until Y leaves [y_min, y_max] or t_max; with a
+    watched band [watch_lo, watch_hi] (m) also once Y can cross no plane of it any more.
 
     Returns (t (n,), state (n, 6) = x, y, z, vx, vy, vz).
     """
+    # Scalars, not 3-vectors: the arithmetic, in the same order, without a temporary array
+    # per stage (a hit ball's 0.6 s flight took ~5 ms that way, five real-time steps).
     n_max = int(t_max / dt) + 2
     out = np.empty((n_max, 6))
     t = np.empty(n_max)
-    x = pos0.copy()
-    v = vel0.copy()
-    a1 = np.empty(3)
-    a2 = np.empty(3)
-    a3 = np.empty(3)
-    a4 = np.empty(3)
-    vt = np.empty(3)
+    x, y, z = pos0[0], pos0[1], pos0[2]
+    vx, vy, vz = vel0[0], vel0[1], vel0[2]
+    h = 0.5 * dt
+    sixth = dt / 6.0
     n = 0
     for i in range(n_max):
         t[i] = i * dt
-        out[i, :3] = x
-        out[i, 3:] = v
+        out[i, 0] = x
+        out[i, 1] = y
+        out[i, 2] = z
+        out[i, 3] = vx
+        out[i, 4] = vy
+        out[i, 5] = vz
         n = i + 1
-        if x[1] < y_min or x[1] > y_max:
+        if y < y_min or y > y_max:
             break
-        _accel(v, k, a1)
-        vt[:] = v + 0.5 * dt * a1
-        _accel(vt, k, a2)
-        x1 = v + 0.5 * dt * a1
-        vt[:] = v + 0.5 * dt * a2
-        _accel(vt, k, a3)
-        x2 = v + 0.5 * dt * a2
-        vt[:] = v + dt * a3
-        _accel(vt, k, a4)
-        x3 = v + dt * a3
-        x += dt / 6.0 * (v + 2.0 * x1 + 2.0 * x2 + x3)
-        v += dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        # Drag never reverses v_y and never speeds it up, so Y is monotonic and cannot go
+        # further than y + vy * (time left): past the band, or short of it for good, no
+        # watched plane is crossed again (the sample past the last crossing is kept).
+        reach = y + vy * (t_max - i * dt)
+        if vy >= 0.0 and (y > watch_hi or reach < watch_lo):
+            break
+        if vy <= 0.0 and (y < watch_lo or reach > watch_hi):
+            break
+        a1x, a1y, a1z = _accel(vx, vy, vz, k)
+        x1x, x1y, x1z = vx + h * a1x, vy + h * a1y, vz + h * a1z
+        a2x, a2y, a2z = _accel(x1x, x1y, x1z, k)
+        x2x, x2y, x2z = vx + h * a2x, vy + h * a2y, vz + h * a2z
+        a3x, a3y, a3z = _accel(x2x, x2y, x2z, k)
+        x3x, x3y, x3z = vx + dt * a3x, vy + dt * a3y, vz + dt * a3z
+        a4x, a4y, a4z = _accel(x3x, x3y, x3z, k)
+        x += sixth * (vx + 2.0 * x1x + 2.0 * x2x + x3x)
+        y += sixth * (vy + 2.0 * x1y + 2.0 * x2y + x3y)
+        z += sixth * (vz + 2.0 * x1z + 2.0 * x2z + x3z)
+        vx += sixth * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
+        vy += sixth * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
+        vz += sixth * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)
     return t[:n], out[:n]
 
 
@@ -97,10 +109,13 @@ class Trajectory:
 
 
 def fly(t0_ns: float, pos: np.ndarray, vel: np.ndarray, drag_k: float, dt_s: float,
-        y_min: float = -2.0, y_max: float = 20.0, t_max_s: float = 2.0) -> Trajectory:
-    """Integrate a flight from pos (m), vel (m/s) at t0_ns."""
+        y_min: float = -2.0, y_max: float = 20.0, t_max_s: float = 2.0,
+        watch: tuple[float, float] | None = None) -> Trajectory:
+    """Integrate a flight from pos (m), vel (m/s) at t0_ns; with `watch` (lo, hi) (m) it
+    stops once the ball can cross no plane Y in [lo, hi] any more (what is observed)."""
+    lo, hi = watch if watch is not None else (math.nan, math.nan)
     t, state = integrate(np.asarray(pos, float), np.asarray(vel, float), drag_k, dt_s, t_max_s,
-                         y_min, y_max)
+                         y_min, y_max, lo, hi)
     # copies: the kernel's arrays are views of buffers sized for t_max_s (~2 MB a flight)
     return Trajectory(t0_ns, t.copy(), state.copy())
 

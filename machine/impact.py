@@ -22,6 +22,7 @@ from solver.batimpact import GRIP_END_M, BatImpact, bat_impact
 from solver.batmodal import swing_omega
 
 from . import drive_kernel as k
+from .impactprovider import ImpactProvider
 from .plant import Flight, Plant, PlantChunk
 
 NEAR_RAD = 0.6  # only look for contact within this of the impact angle
@@ -100,15 +101,20 @@ class Hit:
     hit_velocity: np.ndarray | None
 
 
-def resolve_hit(plant: Plant, contact: Contact, ball: Ball, mesh: str) -> Hit:
-    """Run the solver on a contact and feed its reaction and the hit ball back to the plant."""
+def resolve_hit(plant: Plant, contact: Contact, ball: Ball, mesh: str,
+                provider: ImpactProvider | None = None) -> Hit:
+    """Run the solver (or `provider`, e.g. a surface) on a contact and feed its reaction and
+    the hit ball back to the plant."""
     bat: Bat = plant.bat
     swing = contact.omega_rad_s / swing_omega(bat, 1.0)
     pitch = contact.pitch_speed_m_s()
     inside = GRIP_END_M <= contact.location_m < bat.length_m
     if not inside or (swing <= 0 and pitch <= 0):
         return Hit(contact, swing, pitch, None, None)
-    result = bat_impact(bat, ball, contact.location_m, max(swing, 0.0), pitch, mesh=mesh)
+    if provider is None:
+        result = bat_impact(bat, ball, contact.location_m, max(swing, 0.0), pitch, mesh=mesh)
+    else:
+        result = provider.solve(bat, contact.location_m, max(swing, 0.0), pitch)
     arm = contact.location_m - bat.pivot_m
     dt_ns = plant.dt_ns
     first = int(np.argmax(result.force_N > 0))

@@ -15,12 +15,14 @@ from solver.ball import Ball
 
 from .faults import FaultInjector
 from .impact import Hit, find_contact, resolve_hit
+from .impactprovider import ImpactProvider
 from .rig import Rig
 
 
 @dataclass
 class MachineStep:
-    """The rig with its injected faults, the ball it is fed and the solver's mesh."""
+    """The rig with its injected faults, the ball it is fed and the solver's mesh; `impact`
+    answers the contacts (None: the direct solver on `mesh`)."""
 
     rig: Rig
     faults: FaultInjector
@@ -28,6 +30,7 @@ class MachineStep:
     mesh: str
     impact_rad: float
     solver_s: float = 0.0  # wall time in contact search and solver so far (s)
+    impact: ImpactProvider | None = None
 
     def advance(self, t_ns: int) -> Hit | None:
         """Advance to t_ns: plant faults, plant and devices, then the impact if the ball met
@@ -38,7 +41,7 @@ class MachineStep:
         hit = None
         contact = find_contact(self.rig.plant, chunk, self.impact_rad)
         if contact is not None:
-            hit = resolve_hit(self.rig.plant, contact, self.ball, self.mesh)
+            hit = resolve_hit(self.rig.plant, contact, self.ball, self.mesh, self.impact)
         self.solver_s += time.perf_counter() - w0
         return hit
 

@@ -19,6 +19,7 @@ from solver.errors import ModelError
 from solver.inertia import mass_properties
 
 from .config import MachineConfig
+from .config_devices import CurtainSpec, GateSpec
 from .config_pitch import RPM
 from .drive import Drive, DriveChunk
 from .flight import Trajectory, fly
@@ -79,6 +80,14 @@ class Plant:
         self.guard_closed = True
         self.estop_ok = True
         self._exits_seen = 0
+        # A hit ball is seen only where it crosses a gate's beam edges or the curtain's
+        # plane: its flight is integrated until it can cross none of them any more (a
+        # 20 m flight took ~1 ms of the real-time step at the impact).
+        r = machine.flight.radius_m
+        planes = [p for d in machine.devices if isinstance(d, GateSpec)
+                  for p in (d.distance_m - r, d.distance_m + r)]
+        planes += [d.distance_m for d in machine.devices if isinstance(d, CurtainSpec)]
+        self._watched = (min(planes), max(planes)) if planes else None
 
     @property
     def safety_ok(self) -> bool:
@@ -155,7 +164,7 @@ class Plant:
         src.until_ns = t_ns
         pos = src.trajectory.at(t_ns)[:3]
         traj = fly(t_ns, pos, np.asarray(hit_velocity_mps, float), self.machine.flight.drag_k,
-                   self.machine.flight.step_s)
+                   self.machine.flight.step_s, watch=self._watched)
         hit = Flight(traj, "hit")
         self.flights.append(hit)
         self._hit_flights.append(hit)

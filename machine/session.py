@@ -31,6 +31,7 @@ from .config import MachineConfig
 from .devices.actuators import FeedNode
 from .faults import Fault, FaultInjector
 from .impact import Hit
+from .impactprovider import ImpactProvider
 from .machinestep import MachineStep
 from .rig import Rig
 
@@ -104,7 +105,7 @@ class Session:
                  seed: int = 0, mesh: str = "coarse", interface: str = "lockstep",
                  on_frame: Callable[[int, can.Message, str], None] | None = None,
                  limits: Limits | None = None, faults: list[Fault] | None = None,
-                 reload_feed: bool = True) -> None:
+                 reload_feed: bool = True, impact: ImpactProvider | None = None) -> None:
         self.machine, self.bat, self.ball, self.cfg = machine, bat, ball, cfg
         # The operator refills an empty magazine before the next shot, as a lab does; off,
         # the PLC meets the empty feed (Fault.NO_BALL).
@@ -148,7 +149,8 @@ class Session:
         self.after_step: list[Callable[[int], None]] = []  # called with t_ns after each step
         self.timers = Timers()
         self.faults = FaultInjector(faults or [], seed)
-        self.machine_step = MachineStep(self.rig, self.faults, ball, mesh, machine.impact_rad)
+        self.machine_step = MachineStep(self.rig, self.faults, ball, mesh, machine.impact_rad,
+                                        impact=impact)
         self.hits: list[Hit] = []  # the impacts since the current (or last) shot began
         self.t_ns = 0
         self.frames = 0
