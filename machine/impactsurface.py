@@ -263,7 +263,7 @@ class ImpactSurface:
         bat_impact gives it; None outside the surface's domain."""
         if not (swing_m_s >= 0.0 and pitch_m_s >= 0.0):
             return None
-        omega1 = swing_m_s * self._omega_per_swing
+        omega1 = swing_omega(self.spec.bat, swing_m_s)  # as bat_impact has it, to the bit
         r = location_m - self._pivot
         v = pitch_m_s + omega1 * r
         if not self.inside(location_m, v):
@@ -275,18 +275,19 @@ class ImpactSurface:
         impulse = self._mass * u
         duration = f[DURATION]
         t = T_GRID_S
+        t_first = f[GAP_TV] / v
         force = np.interp(t / duration, TAU, f[FORCE0:PIVOT0], right=0.0)
+        # the impulse over the samples returned, the step up from 0 at t = 0 included
         area = RESPONSE_SAMPLE_S * (force.sum() - 0.5 * (force[0] + force[-1]))
-        force *= impulse / area
+        force *= impulse / (area + 0.5 * force[0] * t_first)
         stress = f[STRESS0:] * impulse
         i_peak = int(self._free[np.argmax(stress[self._free])])
         moi = f[MOI]
         energy = {k: float(e * v * v) for k, e in zip(INVARIANT_ENERGIES, f[E0:FORCE0],
                                                        strict=True)}
-        energy["kinetic_in_J"] = 0.5 * self._mass * pitch_m_s**2 + 0.5 * moi * omega1**2
-        energy["ball_translation_J"] = 0.5 * self._mass * v_h**2
-        energy["bat_rigid_J"] = 0.5 * moi * omega2**2
-        t_first = f[GAP_TV] / v
+        energy["kinetic_in_J"] = float(0.5 * self._mass * pitch_m_s**2 + 0.5 * moi * omega1**2)
+        energy["ball_translation_J"] = float(0.5 * self._mass * v_h**2)
+        energy["bat_rigid_J"] = float(0.5 * moi * omega2**2)
         hoop = float(f[HOOP])
         return BatImpact(
             bat=self.spec.bat.name, ball=self.spec.ball.name, location_m=location_m,

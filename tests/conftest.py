@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -43,3 +44,25 @@ def tmp_toml(tmp_path: Path):
         return path
 
     return write
+
+
+@pytest.fixture(scope="session")
+def surface_cache(tmp_path_factory):
+    """A cache folder holding the impact surface of ash x traditional x coarse mesh, built
+    once per pytest session (~30 s on 2 workers). It is exported as BATRIG_SURFACE_CACHE,
+    so a test's subprocess (`batrig machine run`, `batrig session --impact surface`)
+    finds the surface there instead of building it. Returns (folder, surface)."""
+    from machine.impactsurface import CACHE_ENV, load_surface
+    from solver.ball import load_ball
+    from solver.bat import load_bat
+
+    folder = tmp_path_factory.mktemp("surfaces")
+    surface = load_surface(load_bat("ash"), load_ball("traditional"), "coarse", folder,
+                           workers=2)
+    saved = os.environ.get(CACHE_ENV)
+    os.environ[CACHE_ENV] = str(folder)
+    yield folder, surface
+    if saved is None:
+        os.environ.pop(CACHE_ENV, None)
+    else:
+        os.environ[CACHE_ENV] = saved
