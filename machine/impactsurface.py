@@ -65,10 +65,11 @@ PITCH_MAX_M_S = 60.0
 V_REL_MIN_M_S = 20.0
 V_REL_MARGIN = 1.05
 # Measured on ash/traditional/coarse at v_rel = 50 (5 mm apart, every other point predicted
-# from its neighbours): u's cubic error is < 0.01 % at 10 mm steps except within 30 mm of
-# the grips, where the curvature is ~30 times larger (0.33 %); 5 mm steps there. Along
+# from its neighbours): u's cubic error is < 0.01 % at 10 mm steps except near the grips,
+# where the curvature is ~30 times larger (0.33 %): 5 mm steps up to 350 mm (at 300 mm,
+# the carbon bat's hit speed missed by 1.4 times the allowance at 10 mm). Along
 # v_rel, u/v_rel is smooth in log v_rel: a ratio of 1.21 between nodes gives < 0.08 %.
-FINE_UNTIL_M = 0.300
+FINE_UNTIL_M = 0.350
 FINE_STEP_M = 0.005
 STEP_M = 0.010
 V_RATIO = 1.21
@@ -269,38 +270,46 @@ class ImpactSurface:
         if not self.inside(location_m, v):
             return None
         f = self.interpolate(location_m, v)
-        u = f[U] * v
+        # Scalars as Python floats: a dozen numpy-scalar operations cost more than the lookup.
+        (u_v, dw_v, log_peak, contact_t, gap_tv, duration, log_pivot, log_stress, moi,
+         hoop) = f[:E0].tolist()
+        u = u_v * v
         v_h = u - pitch_m_s
-        omega2 = omega1 - f[DW] * v
-        impulse = self._mass * u
-        duration = f[DURATION]
-        t = T_GRID_S
-        t_first = f[GAP_TV] / v
-        force = np.interp(t / duration, TAU, f[FORCE0:PIVOT0], right=0.0)
+        omega2 = omega1 - dw_v * v
+        m = self._mass
+        impulse = m * u
+        t_first = gap_tv / v
+        force = np.interp(T_GRID_S * (1.0 / duration), TAU, f[FORCE0:PIVOT0], right=0.0)
         # the impulse over the samples returned, the step up from 0 at t = 0 included
-        area = RESPONSE_SAMPLE_S * (force.sum() - 0.5 * (force[0] + force[-1]))
-        force *= impulse / (area + 0.5 * force[0] * t_first)
+        area = RESPONSE_SAMPLE_S * (float(force.sum()) - 0.5 * float(force[0] + force[-1]))
+        force *= impulse / (area + 0.5 * float(force[0]) * t_first)
+        t_s = np.empty(N_T + 1)
+        t_s[0] = 0.0
+        np.add(T_GRID_S, t_first, out=t_s[1:])
+        force_n = np.empty(N_T + 1)
+        force_n[0] = 0.0
+        force_n[1:] = force
+        pivot = np.empty(N_T + 1)
+        pivot[0] = 0.0
+        np.multiply(f[PIVOT0:STRESS0], impulse, out=pivot[1:])
         stress = f[STRESS0:] * impulse
         i_peak = int(self._free[np.argmax(stress[self._free])])
-        moi = f[MOI]
-        energy = {k: float(e * v * v) for k, e in zip(INVARIANT_ENERGIES, f[E0:FORCE0],
-                                                       strict=True)}
-        energy["kinetic_in_J"] = float(0.5 * self._mass * pitch_m_s**2 + 0.5 * moi * omega1**2)
-        energy["ball_translation_J"] = float(0.5 * self._mass * v_h**2)
-        energy["bat_rigid_J"] = float(0.5 * moi * omega2**2)
-        hoop = float(f[HOOP])
+        v2 = v * v
+        energy = dict(zip(INVARIANT_ENERGIES, [e * v2 for e in f[E0:FORCE0].tolist()],
+                          strict=True))
+        energy["kinetic_in_J"] = 0.5 * m * pitch_m_s**2 + 0.5 * moi * omega1**2
+        energy["ball_translation_J"] = 0.5 * m * v_h**2
+        energy["bat_rigid_J"] = 0.5 * moi * omega2**2
         return BatImpact(
             bat=self.spec.bat.name, ball=self.spec.ball.name, location_m=location_m,
-            swing_speed_m_s=swing_m_s, pitch_speed_m_s=pitch_m_s, hit_speed_m_s=float(v_h),
-            omega_before_rad_s=omega1, omega_after_rad_s=float(omega2),
-            cor=float((v_h - omega2 * r) / v), e_a=float((v_h - omega1 * r) / v),
-            peak_force_N=math.exp(f[LOG_PEAK]), contact_time_s=float(f[CONTACT_T]),
-            t_s=np.concatenate([[0.0], t_first + T_GRID_S]),
-            force_N=np.concatenate([[0.0], force]),
-            pivot_reaction_N=np.concatenate([[0.0], f[PIVOT0:STRESS0] * impulse]),
-            pivot_reaction_max_N=math.exp(f[LOG_PIVOT]),
+            swing_speed_m_s=swing_m_s, pitch_speed_m_s=pitch_m_s, hit_speed_m_s=v_h,
+            omega_before_rad_s=omega1, omega_after_rad_s=omega2,
+            cor=(v_h - omega2 * r) / v, e_a=(v_h - omega1 * r) / v,
+            peak_force_N=math.exp(log_peak), contact_time_s=contact_t,
+            t_s=t_s, force_N=force_n, pivot_reaction_N=pivot,
+            pivot_reaction_max_N=math.exp(log_pivot),
             x_m=self._x, peak_stress_Pa=stress,
-            peak_bending_stress_Pa=math.exp(f[LOG_STRESS]),
+            peak_bending_stress_Pa=math.exp(log_stress),
             peak_bending_stress_at_m=float(self._x[i_peak]),
             hoop_freq_hz=None if math.isnan(hoop) else hoop,
             energy=energy, steps=0, n_elements=self._n_elements)
