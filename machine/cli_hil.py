@@ -17,6 +17,7 @@ from solver.bat import load_bat
 
 from .calibrate import calibrate, plc_config
 from .cli_common import emit_json
+from . import cli_surface  # noqa: F401 - `machine surface` joins the group too
 from .cli_machine import machine as machine_group
 from .cli_plc import open_bus
 from .config import load_machine
