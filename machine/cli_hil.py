@@ -15,16 +15,16 @@ from plc.config import load_config
 from solver.ball import load_ball
 from solver.bat import load_bat
 
+from . import cli_surface  # noqa: F401 - `machine surface` joins the group too
 from .calibrate import calibrate, plc_config
 from .cli_common import emit_json
-from . import cli_surface  # noqa: F401 - `machine surface` joins the group too
 from .cli_machine import machine as machine_group
 from .cli_plc import open_bus
 from .config import load_machine
 from .faults import parse_fault
+from .impactprovider import KINDS, impact_solver
 from .realtime import ReadyGuard, run_host, run_machine
 from .runlog import RunLog
-from .sessionlog import open_session_log
 
 EPOCH_HELP = ("Session time zero as CLOCK_MONOTONIC ns, the same for every process of one "
               "HIL run (default: now).")
@@ -49,6 +49,10 @@ def _bus_options(fn):
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--mesh", type=click.Choice(["coarse", "default", "fine"]), default="coarse",
               show_default=True, help="Ball mesh of the impact solver.")
+@click.option("--impact", "impact_kind", type=click.Choice(KINDS), default="surface",
+              show_default=True, help="Who answers a contact: the impact surface (built or "
+              "loaded before the epoch; `machine surface` pre-builds it) or the FE solver "
+              "itself (35-90 ms a contact: the loop stalls).")
 @click.option("--fault", "faults", multiple=True, help="Inject a fault (see `session`).")
 @click.option("--reload-feed/--no-reload-feed", default=True, show_default=True,
               help="The operator keeps the ball magazine filled (off: it runs dry).")
@@ -64,7 +68,7 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
                 ball_name: str, machine_name: str, duration: float, epoch_ns: int | None,
                 seed: int, mesh: str, faults: tuple[str, ...], as_json: bool,
                 config_path: Path | None, log_dir: Path | None, realtime_policy: bool,
-                reload_feed: bool = True) -> None:
+                impact_kind: str = "surface", reload_feed: bool = True) -> None:
     """Run the emulated machine's field devices in real time on a CAN bus.
 
     All first-time work (compiling, the impact's fast path, every frame path) is done
@@ -76,6 +80,7 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
     cfg = load_config(config_path) if config_path is not None else None
     if cfg is None:
         cfg = plc_config(calibrate(m, bat), m, bat)
+    impact = impact_solver(impact_kind, bat, ball, mesh, progress=not as_json)
     bus = open_bus(interface, channel, bitrate)
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -84,13 +89,15 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
         meta = {"bat": bat.name, "ball": ball.name, "machine": m.name, "bat_id": "",
                 "ball_lot": "", "seed": str(seed), "protocol": "realtime", "mesh": mesh,
                 "faults": ";".join(faults), "reload_feed": str(reload_feed).lower(),
-                "interface": interface, "channel": channel, "epoch_ns": str(epoch)}
-        log = RunLog(open_session_log(log_dir, meta, bat, ball, m, cfg))
+                "interface": interface, "channel": channel, "epoch_ns": str(epoch),
+                "impact": impact_kind}
+        log = RunLog(log_dir, meta, bat, ball, m, cfg)
     failure: BaseException | None = None
     try:
         stats = run_machine(m, bat, ball, bus, epoch, duration, seed, mesh=mesh,
                             faults=injected, stop=stop, reload_feed=reload_feed, cfg=cfg,
-                            log=log, guard=guard, realtime_policy=realtime_policy)
+                            log=log, guard=guard, realtime_policy=realtime_policy,
+                            impact=impact)
     except BaseException as exc:
         failure = exc
         raise
@@ -100,7 +107,7 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
         if log is not None:
             log.close(interrupted=failure)
     if log is not None:
-        stats.log_path = str(log.recorder.path)
+        stats.log_path = str(log.path)
     data = stats.as_dict()
     if as_json:
         emit_json(json.loads(json.dumps(data, default=float)))

@@ -14,7 +14,7 @@ import click
 
 from plc.config import PlcConfig, load_config
 from plc.rehearsal import rehearse
-from plc.runtime import MS_NS, ScanRuntime
+from plc.runtime import DEFAULT_PHASE_NS, MS_NS, ScanRuntime
 from plc.sequence import ShotSequence
 from solver.errors import BatrigError
 
@@ -80,10 +80,14 @@ def check_watchdog(watchdog_ms: float, scan_ms: float, where: str) -> None:
               help="Longest scan before SCAN_OVERRUN, ms (default: the configuration's).")
 @click.option("--rt/--no-rt", default=True, show_default=True,
               help="Ask for a real-time scheduling policy (SCHED_FIFO, else a lower nice).")
+@click.option("--phase-ms", type=float, default=None,
+              help="Start each scan this long after its cycle instant, so the field frames of "
+                   "the instant are in (default: 0.5, or half the scan if shorter).")
 @click.option("--json", "as_json", is_flag=True, help="Print the scan statistics as JSON.")
 def plc_command(interface: str, channel: str, bitrate: int | None, config_path: Path | None,
                 scan_ms: float, duration: float | None, epoch_ns: int | None,
-                watchdog_ms: float | None, rt: bool, as_json: bool) -> None:
+                watchdog_ms: float | None, rt: bool, as_json: bool,
+                phase_ms: float | None = None) -> None:
     """Run the PLC program free-running on a CAN bus; print scan statistics at the end."""
     began = time.monotonic_ns()
     cfg = load_config(config_path) if config_path is not None else default_config()
@@ -92,18 +96,24 @@ def plc_command(interface: str, channel: str, bitrate: int | None, config_path: 
         watchdog_ms = cfg.watchdog_ms
     else:
         check_watchdog(watchdog_ms, scan_ms, "--watchdog-ms:")
+    scan_ns = int(scan_ms * MS_NS)
+    phase_ns = min(DEFAULT_PHASE_NS, scan_ns // 2) if phase_ms is None else phase_ms * MS_NS
+    if not 0 <= phase_ns < scan_ns:  # NaN fails this too
+        raise BatrigError(f"--phase-ms {phase_ms:g} must lie in [0, {scan_ms:g}) ms "
+                          "(the scan time)")
     bus = open_bus(interface, channel, bitrate)
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
     program = ShotSequence(cfg)
     try:
-        runtime = ScanRuntime(bus, program, scan_ns=int(scan_ms * MS_NS),
+        runtime = ScanRuntime(bus, program, scan_ns=scan_ns,
                               watchdog_ns=int(watchdog_ms * MS_NS))
         # Every first-time path before the epoch: the frames' codecs, then the program's
         # branches on a throwaway copy (nothing of it goes on this bus).
         runtime.prepare()
         rehearsal = rehearse(cfg, runtime)
-        stats = runtime.run_realtime(duration_s=duration, stop=stop, epoch_ns=epoch_ns, rt=rt)
+        stats = runtime.run_realtime(duration_s=duration, stop=stop, epoch_ns=epoch_ns, rt=rt,
+                                     phase_ns=int(phase_ns))
     finally:
         signal.signal(signal.SIGINT, previous)
         bus.shutdown()

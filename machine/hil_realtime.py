@@ -24,7 +24,10 @@ import can
 
 from solver.errors import BatrigError
 
-START_DELAY_S = 8.0  # epoch after launch: the process imports and warms its solver first
+# Epoch after launch: the process imports, calibrates, loads the impact surface and runs
+# its warm-up shot before it (2-6 s on a 2-core machine, more when loaded); one not ready
+# by then exits 2 rather than run behind.
+START_DELAY_S = 15.0
 
 
 def unique_multicast_channel(rng: random.Random | None = None) -> str:
@@ -54,12 +57,18 @@ class RealtimeMachine:
                  machine: str = "default", seed: int = 0, duration_s: float = 60.0,
                  interface: str = "udp_multicast", channel: str | None = None,
                  epoch_ns: int | None = None, faults: tuple[str, ...] = (),
-                 reload_feed: bool = True, start_delay_s: float = START_DELAY_S) -> None:
+                 reload_feed: bool = True, start_delay_s: float = START_DELAY_S,
+                 impact: str = "surface", mesh: str = "coarse") -> None:
         if channel is None:
             if interface != "udp_multicast":
                 raise BatrigError(f"interface '{interface}' needs a channel")
             channel = unique_multicast_channel()
         self.interface, self.channel = interface, channel
+        if impact == "surface":
+            # Built once into the user's cache (tens of seconds), so that the machine only
+            # loads it before the epoch.
+            subprocess.run([*batrig_command(), "machine", "surface", "--bat", bat, "--ball",
+                            ball, "--mesh", mesh, "--json"], check=True, capture_output=True)
         self.epoch_ns = (time.monotonic_ns() + round(start_delay_s * 1e9)
                          if epoch_ns is None else epoch_ns)
         self.duration_s = duration_s
@@ -67,6 +76,7 @@ class RealtimeMachine:
                      "--channel", channel, "--epoch-ns", str(self.epoch_ns),
                      "--duration", f"{duration_s:g}", "--bat", bat, "--ball", ball,
                      "--machine", machine, "--seed", str(seed), "--json",
+                     "--impact", impact, "--mesh", mesh,
                      "--reload-feed" if reload_feed else "--no-reload-feed"]
         for f in faults:
             self.argv += ["--fault", f]

@@ -9,22 +9,16 @@ from __future__ import annotations
 
 import json
 import os
-import random
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-EXE = str(Path(sys.executable).with_name("batrig"))
+from .hil_realtime import batrig_command
+from .hil_realtime import unique_multicast_channel as unique_group
 
-
-def unique_group() -> str:
-    """A udp_multicast GROUP:PORT of its own (sockets on one port hear every group on it)."""
-    rng = random.SystemRandom()
-    return (f"239.74.{rng.randint(164, 250)}.{rng.randint(1, 250)}"
-            f":{rng.randint(43200, 43999)}")
+EXE = batrig_command()[0]
 
 
 @dataclass

@@ -23,6 +23,7 @@ from plc.fieldbus import database
 from plc.gcslack import SlackCollector
 from plc.histogram import Histogram
 from plc.rtpolicy import realtime
+from plc.runtime import DEFAULT_PHASE_NS
 from plc.states import Command, Mode, State
 from solver.ball import Ball
 from solver.bat import Bat
@@ -96,12 +97,14 @@ class MachineRunStats:
     steps: int = 0
     late_steps: int = 0  # steps that started more than a step behind the clock
     max_lag_ms: float = 0.0
+    max_lag_at_s: float = 0.0  # session time of the worst lag
     frames_out: int = 0
     commands_in: int = 0
     feed_reloads: int = 0  # times the operator refilled the empty magazine
     commands_refused: int = 0  # short payloads, values outside the DBC's range
     last_refused: str = ""
     impacts: list[dict[str, Any]] = field(default_factory=list)
+    impact: str = "direct"  # who answered the contacts: the surface or the FE solver
     impact_fallbacks: int = 0  # contacts outside the fast path's domain, solved directly
     warm_up_s: float = 0.0
     ready_margin_s: float = 0.0  # time left before the epoch once set-up was done
@@ -111,13 +114,14 @@ class MachineRunStats:
     lag_after_contact: Histogram = field(default_factory=Histogram)
     step_cost: Histogram = field(default_factory=Histogram)  # one step's work, wall
     contact_step_cost: Histogram = field(default_factory=Histogram)
+    log_cost: Histogram = field(default_factory=Histogram)  # handing a step to the log
     log_path: str | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready figures (ms for the histograms)."""
         out = {k: v for k, v in self.__dict__.items()
                if not isinstance(v, Histogram | SlackCollector)}
-        for name in ("lag", "lag_after_contact", "step_cost", "contact_step_cost"):
+        for name in ("lag", "lag_after_contact", "step_cost", "contact_step_cost", "log_cost"):
             hist = getattr(self, name)
             out[f"{name}_count"] = hist.count
             out |= hist.summary_ms(name)
@@ -131,10 +135,10 @@ def warm_up(machine: MachineConfig, bat: Bat, ball: Ball, cfg: PlcConfig, mesh: 
     contact search, the impact's fast path and the direct solve it falls back to)."""
     swing = 0.5 * (cfg.swing[0].swing_speed_mps + cfg.swing[-1].swing_speed_mps)
     pitch = 0.5 * (cfg.pitch[0].pitch_speed_mps + cfg.pitch[-1].pitch_speed_mps)
-    with Session(machine, bat, ball, cfg, seed=0, mesh=mesh) as s:
+    with Session(machine, bat, ball, cfg, seed=0, mesh=mesh, impact=impact) as s:
         plan = ShotPlan(machine.calibration.location_m * 1e3, swing, pitch)
         s.shot(1, plan)
-    bat_impact(bat, ball, 0.7 * bat.length_m, 10.0, 10.0, mesh=mesh)
+    bat_impact(bat, ball, 0.7 * bat.length_m, 10.0, 10.0, mesh=mesh)  # the fallback's kernels
 
 
 def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, epoch_ns: int,
@@ -157,11 +161,13 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
     if cfg is None:
         cfg = plc_config(calibrate(machine, bat), machine, bat)
     warm_up(machine, bat, ball, cfg, mesh, impact)
+    fallbacks0 = getattr(impact, "fallbacks", 0)  # the warm-up's are not the run's
     rig = Rig(machine, bat, seed)
     feed = rig.feed if reload_feed else None
     db = database()
     sender = {m.frame_id: m.senders[0] for m in db.messages}
-    step = MachineStep(rig, FaultInjector(faults or [], seed), ball, mesh, machine.impact_rad)
+    step = MachineStep(rig, FaultInjector(faults or [], seed), ball, mesh, machine.impact_rad,
+                       impact=impact)
     stats.warm_up_s = time.perf_counter() - w0
     with stats.gc.deferred_collection(), realtime(realtime_policy) as granted:
         stats.policy = granted.as_dict()
@@ -170,7 +176,8 @@ def run_machine(machine: MachineConfig, bat: Bat, ball: Ball, bus: can.BusABC, e
         _loop(stats, step, bus, epoch_ns, duration_s, sender, feed, log, stop)
     stats.commands_refused = rig.rejected
     stats.last_refused = rig.last_rejected
-    stats.impact_fallbacks = getattr(impact, "fallbacks", 0)
+    stats.impact_fallbacks = getattr(impact, "fallbacks", 0) - fallbacks0
+    stats.impact = getattr(impact, "kind", "direct")
     return stats
 
 
@@ -178,8 +185,6 @@ def _loop(stats: MachineRunStats, step: MachineStep, bus: can.BusABC, epoch_ns: 
           duration_s: float, sender: dict[int, str], feed: Any, log: RunLog | None,
           stop: threading.Event | None) -> None:
     """The real-time loop: one machine step a millisecond on the shared clock."""
-    # Received frames carry the receiving socket's wall-clock stamp: session time from it.
-    wall_to_mono = time.time_ns() - time.monotonic_ns()
     wait_for(epoch_ns, stop)
     t = 0
     end = int(duration_s * 1e9)
@@ -194,31 +199,40 @@ def _loop(stats: MachineRunStats, step: MachineStep, bus: can.BusABC, epoch_ns: 
             lag = 0
         elif lag > STEP_NS:
             stats.late_steps += 1
-            stats.max_lag_ms = max(stats.max_lag_ms, lag * 1e-6)
+            if lag * 1e-6 > stats.max_lag_ms:
+                stats.max_lag_ms, stats.max_lag_at_s = lag * 1e-6, t * 1e-9
         (stats.lag_after_contact if t <= contact_until else stats.lag).record(lag)
         c0 = time.perf_counter_ns()
+        batch = None if log is None else []
+        # The commands the PLC sent in its scan of the last instant act from this step on,
+        # as in a lockstep session (the PLC scans half a step after each instant).
+        # The realtime clock drifts against the monotonic one (5 ms/s seen here): the
+        # offset that maps the bus's arrival stamps is taken afresh each step.
+        offset = time.time_ns() - time.monotonic_ns() + epoch_ns
+        while (msg := bus.recv(timeout=0.0)) is not None:
+            who = sender.get(msg.arbitration_id, "?")
+            if who == "PLC":
+                stats.commands_in += int(step.command(msg, t - STEP_NS))
+            if batch is not None:
+                batch.append((_log_time(msg, who, offset, t), msg, who))
         if feed is not None and feed.balls == 0 and feed.capacity > 0:
             added = feed.load()
             stats.feed_reloads += 1
             if log is not None:
                 log.note(t, f"operator: feed magazine reloaded ({added} balls)", "operator")
         hit = step.advance(t)
-        batch = None if log is None else []
-        for msg in step.frames(t):
+        frames = step.frames(t)
+        for msg in frames:
             bus.send(msg)
-            if batch is not None:
-                batch.append((round(msg.timestamp * 1e9), msg, sender.get(
-                    msg.arbitration_id, "?")))
-            stats.frames_out += 1
-        while (msg := bus.recv(timeout=0.0)) is not None:
-            who = sender.get(msg.arbitration_id, "?")
-            if who == "PLC":
-                stats.commands_in += int(step.command(msg, t))
-            if batch is not None:
-                t_rx = round(msg.timestamp * 1e9) - wall_to_mono - epoch_ns
-                if abs(t_rx - t) > STEP_NS * 1000:  # not a wall-clock stamp: now
-                    t_rx = t
-                batch.append((t_rx, msg, who))
+        stats.frames_out += len(frames)
+        if batch is not None and frames:
+            # A frame sent after the PLC's scan of its instant began is read by the next
+            # scan: it is logged at that instant, so that a replay feeds it to that scan.
+            seen = _next_scan(session_now(epoch_ns))
+            for msg in frames:
+                stamp = round(msg.timestamp * 1e9)
+                batch.append((seen if seen > -(-stamp // STEP_NS) * STEP_NS else stamp, msg,
+                              sender.get(msg.arbitration_id, "?")))
         cost = time.perf_counter_ns() - c0
         stats.step_cost.record(cost)
         if hit is not None:
@@ -232,12 +246,35 @@ def _loop(stats: MachineRunStats, step: MachineStep, bus: can.BusABC, epoch_ns: 
             if log is not None:
                 log.impact(hit)
         if log is not None:
+            l0 = time.perf_counter_ns()
             log.frames(batch)
             while logged_notes < len(notes):
                 log.note(*notes[logged_notes], "fault")
                 logged_notes += 1
+            stats.log_cost.record(time.perf_counter_ns() - l0)
         stats.steps += 1
         stats.gc.collect_in_slack(epoch_ns + t + STEP_NS - time.monotonic_ns())
+
+
+def _log_time(msg: can.Message, sender: str, offset_ns: int, now_ns: int) -> int:
+    """Session time (ns) at which a lockstep replay of the log must see a received frame.
+
+    A real bus stamps a frame on arrival, on the wall clock (offset_ns maps it to the
+    session's). A real-time PLC scans DEFAULT_PHASE_NS after each cycle instant: a PLC
+    frame belongs to the instant of the scan that sent it, and any other frame to the
+    first instant whose scan could have read it, as in the lockstep session.
+    """
+    t = round(msg.timestamp * 1e9) - offset_ns
+    if abs(t - now_ns) > 1000 * STEP_NS:  # not a wall-clock stamp (a virtual bus): now
+        t = now_ns
+    if sender == "PLC":
+        return (t - DEFAULT_PHASE_NS) // STEP_NS * STEP_NS
+    return _next_scan(t)
+
+
+def _next_scan(t_ns: int) -> int:
+    """The cycle instant (ns) of the first real-time PLC scan that starts at or after t_ns."""
+    return -((DEFAULT_PHASE_NS - t_ns) // STEP_NS) * STEP_NS
 
 
 class HostPump:

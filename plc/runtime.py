@@ -33,6 +33,10 @@ from .packing import FrameLayout
 from .rtpolicy import realtime
 
 MS_NS = 1_000_000
+# A real-time scan starts this long after its cycle instant: the field frames of the
+# instant have arrived by then (see run_realtime), and the commands it sends reach the
+# machine before the next instant.
+DEFAULT_PHASE_NS = 500_000
 
 
 class Program(Protocol):
@@ -172,7 +176,8 @@ class ScanRuntime:
 
     def run_realtime(self, duration_s: float | None = None,
                      stop: threading.Event | None = None,
-                     epoch_ns: int | None = None, rt: bool = False) -> ScanStats:
+                     epoch_ns: int | None = None, rt: bool = False,
+                     phase_ns: int = 0) -> ScanStats:
         """Scan on the wall clock with absolute deadlines until duration_s or stop is set.
 
         epoch_ns: the controller's time zero on CLOCK_MONOTONIC (system-wide on Linux), so
@@ -180,7 +185,16 @@ class ScanRuntime:
         waits for it when it lies ahead; PlcNotReadyError when it has passed before the
         set-up (prepare(), garbage frozen) is done. rt: ask for a real-time policy
         (plc.rtpolicy) while the loop runs; what was granted is in the stats.
+
+        The controller's time in a scan is its cycle instant k * scan_ns (as a PLC task's
+        clock counts cycles), not the wall time the scan happened to start at, so a scan's
+        decisions do not depend on its jitter and a replay of its log in lockstep meets the
+        same instants. phase_ns: each scan starts this long after its instant, for the
+        field frames of that instant to be in (the emulated machine steps on the instants
+        and sends within a fraction of a millisecond: DEFAULT_PHASE_NS).
         """
+        if not 0 <= phase_ns < self.scan_ns:
+            raise ValueError(f"scan phase {phase_ns} ns must lie in [0, {self.scan_ns}) ns")
         self.prepare()  # done already, if the caller did it (and rehearsed) before
         collector = self.stats.gc
         with collector.deferred_collection(), realtime(rt) as granted:
@@ -195,17 +209,22 @@ class ScanRuntime:
             start = ready if epoch_ns is None else epoch_ns
             while (left := start - time.monotonic_ns()) > 0:
                 time.sleep(min(0.01, left * 1e-9))
-            self._loop(start, duration_s, stop)
+            self._loop(start, duration_s, stop, phase_ns)
         return self.stats
 
-    def _loop(self, start: int, duration_s: float | None, stop: threading.Event | None) -> None:
+    def _loop(self, start: int, duration_s: float | None, stop: threading.Event | None,
+              phase_ns: int) -> None:
         stats, collector = self.stats, self.stats.gc
-        deadline = start
+        start += phase_ns  # wall times below are the scans' starts; controller time is not
+        # The first scan is the first cycle's end, at one scan time, as in a lockstep run.
+        deadline = start + self.scan_ns
+        while (left := deadline - time.monotonic_ns()) > 0:
+            time.sleep(left * 1e-9)
         end = None if duration_s is None else start + int(duration_s * 1e9)
         while (stop is None or not stop.is_set()) and (end is None or deadline < end):
             now = time.monotonic_ns()
             stats.lateness.record(now - deadline)
-            self.scan(now - start)
+            self.scan(deadline - start)
             done = time.monotonic_ns()
             stats.durations.record(done - now)
             stats.scans += 1

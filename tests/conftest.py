@@ -47,16 +47,20 @@ def tmp_toml(tmp_path: Path):
 
 
 @pytest.fixture(scope="session")
-def surface_cache(tmp_path_factory):
+def surface_cache(request, tmp_path_factory):
     """A cache folder holding the impact surface of ash x traditional x coarse mesh, built
-    once per pytest session (~30 s on 2 workers). It is exported as BATRIG_SURFACE_CACHE,
+    once (~40 s on 2 workers) and kept in pytest's cache folder (.pytest_cache), so later
+    runs load it; an entry is keyed by the solver's source, so a stale one is never used
+    (without the cache plugin: a temporary folder). It is exported as BATRIG_SURFACE_CACHE,
     so a test's subprocess (`batrig machine run`, `batrig session --impact surface`)
     finds the surface there instead of building it. Returns (folder, surface)."""
     from machine.impactsurface import CACHE_ENV, load_surface
     from solver.ball import load_ball
     from solver.bat import load_bat
 
-    folder = tmp_path_factory.mktemp("surfaces")
+    cache = getattr(request.config, "cache", None)
+    folder = cache.mkdir("batrig-surfaces") if cache is not None else tmp_path_factory.mktemp(
+        "surfaces")
     surface = load_surface(load_bat("ash"), load_ball("traditional"), "coarse", folder,
                            workers=2)
     saved = os.environ.get(CACHE_ENV)

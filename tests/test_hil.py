@@ -37,7 +37,7 @@ def plc_config(tmp_path_factory) -> Path:
 
 def test_three_processes_on_udp_multicast(tmp_path, plc_config, surface_cache) -> None:
     run = run_three(plc_config, SHOTS, log_dir=tmp_path / "logs",
-                    env={"BATRIG_SURFACE_CACHE": str(surface_cache)})
+                    env={"BATRIG_SURFACE_CACHE": str(surface_cache[0])})
     host, machine, plc = run.host, run.machine, run.plc
     why = (run.returncodes, run.stderr, plc.get("fault"), plc.get("events"), host)
     assert run.returncodes == {"host": 0, "machine": 0, "plc": 0}, why
@@ -80,5 +80,5 @@ def test_three_processes_on_vcan(tmp_path, plc_config, surface_cache) -> None:
     if why is not None:
         pytest.skip(why)
     run = run_three(plc_config, SHOTS[:1], interface="socketcan", channel="vcan0",
-                    env={"BATRIG_SURFACE_CACHE": str(surface_cache)})
+                    env={"BATRIG_SURFACE_CACHE": str(surface_cache[0])})
     assert run.host["shots"][0]["valid"], run
