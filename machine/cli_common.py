@@ -9,7 +9,10 @@ from typing import Any
 import click
 from rich.console import Console
 
-MPH_PER_MPS = 1.0 / 0.44704
+from .units import MPH_PER_MPS
+
+__all__ = ["MPH_PER_MPS", "console", "emit_json"]
+
 
 
 def console() -> Console:

@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 from .config_fields import ModelError, Section
 from .iso6358 import DM3_S_BAR
-
-BAR = 1e5  # Pa
+from .units import BAR
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,7 @@ from dataclasses import dataclass
 from solver.ball import load_ball
 
 from .config_fields import ModelError, Section
-
-RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
+from .units import RPM
 
 
 @dataclass(frozen=True)

@@ -23,8 +23,8 @@ from cantools.database.can import Database, Message
 from cantools.database.errors import DecodeError
 
 from . import logtopics as lt
+from .units import NS_PER_S
 
-NS_PER_S = 1_000_000_000
 _TIME = b'{"timestamp":{"sec":%d,"nsec":%d}'
 
 

@@ -22,6 +22,7 @@ from solver.catalogue import resolve
 
 from .config import MachineConfig, resolve_machine
 from .mcaplog import SessionLog
+from .units import MPH_PER_MPS, MPS_PER_MPH
 
 JOINT_EVERY = 5  # one JointStates per 5 angle frames (250 Hz): plenty to plot a swing
 
@@ -178,7 +179,8 @@ def plot_hit_speeds(log: Path, shots: list[dict[str, Any]]) -> Path | None:
             "x", label="solver (at the bat)")
     ax.set_xlabel("impact location, mm from the knob")
     ax.set_ylabel("hit-ball speed, m/s")
-    right = ax.secondary_yaxis("right", functions=(lambda v: v / 0.44704, lambda v: v * 0.44704))
+    right = ax.secondary_yaxis("right", functions=(lambda v: v * MPH_PER_MPS,
+                                                          lambda v: v * MPS_PER_MPH))
     right.set_ylabel("mph")
     ax.grid(True, alpha=0.3)
     ax.legend()

@@ -15,7 +15,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-MPS_TO_MPH = 1.0 / 0.44704
+from ..units import MPH_PER_MPS as MPS_TO_MPH
+
 DPI = 110
 
 # One colour per bat or ball across every figure.
