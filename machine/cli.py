@@ -1,7 +1,7 @@
 """The `batrig` command line: what a lab technician types.
 
-Each command module defines its click commands; this module gathers them under one
-group and turns a user's mistake into one line on stderr and exit status 2.
+Each command module defines its click commands; this module gathers them, lazily, under
+one group and turns a user's mistake into one line on stderr and exit status 2.
 """
 
 from __future__ import annotations
@@ -13,40 +13,46 @@ import click
 from plc.errors import PlcError
 from solver.errors import BatrigError
 
-from . import (
-    cli_bats,
-    cli_hil,
-    cli_impact,
-    cli_log,
-    cli_machine,
-    cli_plc,
-    cli_replay,
-    cli_session,
-    cli_study,
-)
+from .cli_common import LazyCommand, LazyGroup
+
+# The root knows each command by where it lives and its one-line help (the command's
+# docstring's first line; tests/test_cli_lazy.py holds them equal), so that `batrig --help`
+# imports no command module. Command modules never import each other: a group that takes
+# a command of another module (`machine run`) is given it here.
+COMMANDS: dict[str, LazyCommand] = {
+    "bat": LazyCommand("machine.cli_bats:bat", "The bat catalogue: list bats, show one."),
+    "bend": LazyCommand("machine.cli_bats:bend",
+                        "Three-point bend of Table 5 (Castigliano, bending + shear)."),
+    "demo": LazyCommand("machine.cli_bats:demo", "The catalogue and Table 5, then a short "
+                        "emulated test session logged to MCAP."),
+    "fit-ball": LazyCommand("machine.cli_impact:fit_ball_command", "Fit G0 and beta (Ginf "
+                            "held) to a measured load-cell curve (CSV: time_s, force_N)."),
+    "host": LazyCommand("machine.cli_hil:host_command", "Act as the lab's test software: "
+                        "request shots from a PLC on a bus, print reports."),
+    "impact": LazyCommand("machine.cli_impact:impact", "One normal impact of a pitched ball "
+                          "on the swinging bat (FE ball, flexible bat)."),
+    "log": LazyCommand("machine.cli_log:log", "Session logs (MCAP): what they hold, topics as "
+                       "CSV, recovery of broken logs."),
+    "machine": LazyCommand("machine.cli_machine:machine", "The emulated test machine: "
+                           "calibration, single swings and pitches, the CAN bus.",
+                           extra=("machine.cli_hil:run_command",)),
+    "plc": LazyCommand("machine.cli_plc:plc_command", "Run the PLC program free-running on a "
+                       "CAN bus; print scan statistics at the end."),
+    "replay": LazyCommand("machine.cli_replay:replay_command", "Run the PLC again on a log's "
+                          "recorded field frames and compare its output frames."),
+    "session": LazyCommand("machine.cli_session:session_command",
+                           "Run a test session on the emulated machine and log it to MCAP."),
+    "study": LazyCommand("machine.cli_study:study", "Reproduce a figure or table of the paper "
+                         "(or `all` of them, with a report)."),
+    "wall": LazyCommand("machine.cli_impact:wall", "The ball fired at a rigid load cell "
+                        "(Fig 2) or at a free rigid mass."),
+}
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=LazyGroup, lazy=COMMANDS,
+             context_settings={"help_option_names": ["-h", "--help"]})
 def cli() -> None:
     """batrig: a virtual bat-testing machine (Smith, Shenoy & Axtell 2001)."""
-
-
-for command in (
-    cli_bats.bat,
-    cli_bats.bend,
-    cli_bats.demo,
-    cli_impact.impact,
-    cli_impact.wall,
-    cli_impact.fit_ball_command,
-    cli_machine.machine,
-    cli_plc.plc_command,
-    cli_session.session_command,
-    cli_study.study,
-    cli_log.log,
-    cli_replay.replay_command,
-    cli_hil.host_command,
-):
-    cli.add_command(command)
 
 
 def main(argv: list[str] | None = None) -> None:

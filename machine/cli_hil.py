@@ -12,9 +12,8 @@ import click
 from solver.ball import load_ball
 from solver.bat import load_bat
 
+from .buses import open_bus
 from .cli_common import emit_json
-from .cli_machine import machine as machine_group
-from .cli_plc import open_bus
 from .config import load_machine
 from .faults import parse_fault
 from .realtime import run_host, run_machine
@@ -66,8 +65,6 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
     else:
         click.echo(json.dumps(data, default=float))
 
-
-machine_group.add_command(run_command)
 
 
 @click.command("host")

@@ -50,7 +50,7 @@ def _play(log_path: Path, interface: str, channel: str, as_json: bool) -> None:
 
     import can
 
-    from .cli_plc import open_bus
+    from .buses import open_bus
     from .logread import iter_frames
 
     frames = [m for m in iter_frames(log_path) if m.channel != "PLC"]

@@ -1,0 +1,56 @@
+"""The CLI loads lazily: `batrig --help` imports no numerical library, and the root's
+stored one-line helps are the commands' own."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import click
+
+from machine.cli import COMMANDS, cli
+from machine.cli_common import load_command
+
+HEAVY = ("numpy", "scipy", "numba", "cantools", "mcap", "matplotlib")
+
+PROBE = """
+import json, sys
+from machine.cli import main
+try:
+    main({argv!r})
+except SystemExit:
+    pass
+print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in {heavy!r})), file=sys.stderr)
+"""
+
+
+def _heavy_after(argv: list[str]) -> list[str]:
+    # A fresh interpreter: this test process has long since imported everything.
+    done = subprocess.run([sys.executable, "-c", PROBE.format(argv=argv, heavy=HEAVY)],
+                          capture_output=True, text=True, check=True, timeout=120)
+    return json.loads(done.stderr.strip().splitlines()[-1])
+
+
+def test_root_help_imports_no_numerical_library() -> None:
+    assert _heavy_after(["--help"]) == []
+
+
+def test_the_probe_sees_a_command_that_loads_them() -> None:
+    # Without this the test above could pass on a probe that never looks.
+    assert "numpy" in _heavy_after(["machine", "--help"])
+
+
+def test_stored_helps_are_the_commands_own() -> None:
+    for name, entry in COMMANDS.items():
+        command = load_command(entry.target)
+        assert command.get_short_help_str(limit=10**6) == entry.short_help, name
+
+
+def test_every_command_resolves_and_machine_gathers_run() -> None:
+    ctx = click.Context(cli)
+    for name in COMMANDS:
+        assert cli.get_command(ctx, name) is not None, name
+    machine_group = cli.get_command(ctx, "machine")
+    assert isinstance(machine_group, click.Group)
+    assert "run" in machine_group.list_commands(ctx)
