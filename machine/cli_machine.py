@@ -31,7 +31,7 @@ PAPER_POWER_W = 3200.0  # Fig 10: power to bring the 3 mm aluminum bat to 31 m/s
 bat_option = click.option("--bat", "bat_name", required=True, metavar="NAME|FILE",
                           help="Bat from the catalogue or a TOML file.")
 machine_option = click.option("--machine", "machine_name", default="default", show_default=True,
-                              metavar="NAME|FILE", help="Machine from machine/data or a TOML file.")
+                              metavar="NAME|FILE", help="Machine: a packaged name or a TOML file.")
 json_option = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 
 

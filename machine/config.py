@@ -1,4 +1,4 @@
-"""The machine as data: one TOML file (machine/data/NAME.toml or a user's path) -> MachineConfig."""
+"""The machine as data: one TOML file (a packaged NAME.toml or a user's path) -> MachineConfig."""
 
 from __future__ import annotations
 
