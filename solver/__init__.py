@@ -3,7 +3,9 @@
 Pure: no I/O beyond reading model TOML files, no CAN, no clock.
 """
 
+import importlib
 import os
+from typing import TYPE_CHECKING, Any
 
 # The linear algebra here is small (a ~200x200 eigenproblem per impact location): a
 # multithreaded BLAS gains nothing on it, turns a 6 ms eigh into 100-400 ms on a loaded
@@ -11,3 +13,62 @@ import os
 # the user asked otherwise; effective only if set before numpy is first imported.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+if TYPE_CHECKING:
+    from .ball import Ball, load_ball
+    from .bat import Bat, load_bat
+    from .batimpact import BatImpact, bat_impact
+    from .catalogue import names
+    from .errors import BatrigError, CatalogueError, ModelError
+    from .fitball import fit_ball
+    from .summary import bat_summary
+    from .wall import wall_impact
+
+# The public names, each imported from its module on first use (PEP 562), so that
+# `import solver` stays cheap (python-can's can/__init__.py does the same).
+_NAMES = {
+    "Ball": "ball",
+    "Bat": "bat",
+    "BatImpact": "batimpact",
+    "BatrigError": "errors",
+    "CatalogueError": "errors",
+    "ModelError": "errors",
+    "bat_impact": "batimpact",
+    "bat_summary": "summary",
+    "fit_ball": "fitball",
+    "load_ball": "ball",
+    "load_bat": "bat",
+    "names": "catalogue",
+    "wall_impact": "wall",
+}
+__all__ = [
+    "Ball",
+    "Bat",
+    "BatImpact",
+    "BatrigError",
+    "CatalogueError",
+    "ModelError",
+    "bat_impact",
+    "bat_summary",
+    "fit_ball",
+    "load_ball",
+    "load_bat",
+    "names",
+    "wall_impact",
+]
+
+
+def __getattr__(name: str) -> Any:
+    """A public name of the package, imported from its module on first use."""
+    try:
+        module = _NAMES[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The module's names and the public names not yet imported."""
+    return sorted({*globals(), *_NAMES})
