@@ -12,7 +12,8 @@ from solver.bat import load_bat
 from solver.catalogue import names
 from solver.summary import bat_summary, bend_summary, paper_values
 
-from .cli_common import console, emit_json
+from .cli_common import console, emit_json, print_session, run_with_progress
+from .sessionrun import SessionRequest, prepare_session
 
 
 @click.group()
@@ -125,15 +126,14 @@ def bend(bat_name: str, as_json: bool) -> None:
 @click.command()
 @click.option("--log", "log_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("logs"), show_default=True, help="Folder for the session's log.")
-@click.pass_context
-def demo(ctx: click.Context, log_dir: Path) -> None:
+def demo(log_dir: Path) -> None:
     """The catalogue and Table 5, then a short emulated test session logged to MCAP."""
-    from .cli_session import session_command
-
     con = console()
     con.print(_catalogue_table([bat_summary(load_bat(n)) for n in names("bats")]))
     con.print(_bend_table([bend_summary(load_bat(n)) for n in names("bats")]))
     con.print("\n[bold]Emulated session[/bold]: ash bat, traditional ball, 22 m/s swing, "
               "27 m/s pitch, at 650, 700 and 750 mm (the PLC times each shot over CAN)")
-    ctx.invoke(session_command, bat_name="ash", ball_name="traditional", swing_speed=22.0,
-               pitch_speed=27.0, locations="650:750:50", log_dir=log_dir, plot=True)
+    prep = prepare_session(SessionRequest(bat_name="ash", ball_name="traditional",
+                                          swing_speed=22.0, pitch_speed=27.0,
+                                          locations="650:750:50"))
+    print_session(run_with_progress(prep, log_dir, plot=True))

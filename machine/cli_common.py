@@ -5,15 +5,23 @@ from __future__ import annotations
 import importlib
 import json
 import sys
-from typing import Any, NamedTuple
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import click
 from click.utils import make_default_short_help
 from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
 
 from .units import MPH_PER_MPS
 
-__all__ = ["MPH_PER_MPS", "LazyCommand", "LazyGroup", "console", "emit_json", "load_command"]
+if TYPE_CHECKING:
+    from .session import ShotOutcome
+    from .sessionrun import PreparedSession
+
+__all__ = ["MPH_PER_MPS", "LazyCommand", "LazyGroup", "console", "emit_json", "load_command",
+           "print_session", "run_with_progress"]
 
 
 
@@ -85,3 +93,49 @@ class LazyGroup(click.Group):
                 for n in names]
         with formatter.section("Commands"):
             formatter.write_dl(rows)
+
+
+def run_with_progress(prep: PreparedSession, log_dir: Path, plot: bool,
+                      quiet: bool = False) -> dict[str, Any]:
+    """Run a prepared session with a transient progress bar (none when quiet)."""
+    # Imported here: the root imports this module, and `batrig --help` must stay light.
+    from .sessionrun import run_session
+
+    with Progress(console=console(), transient=True, disable=quiet) as bar:
+        task = bar.add_task("shots", total=prep.total_shots)
+
+        def done(o: ShotOutcome) -> None:
+            bar.update(task, advance=1,
+                       description=f"shot {o.shot_id} at {o.plan.location_mm:g} mm")
+
+        return run_session(prep, log_dir, plot, done)
+
+
+def print_session(result: dict[str, Any]) -> None:
+    """The table of a session's shots and its summary lines, as `batrig session` prints them."""
+    con = console()
+    table = Table(title="Shots (measured by the machine; true hit speed from the solver)")
+    for col in ("shot", "aim mm", "meas. mm", "swing m/s", "pitch m/s", "hit m/s", "hit mph",
+                "true hit m/s", "timing ms", "valid"):
+        table.add_column(col, justify="right")
+    for s in result["shots"]:
+        def f(v: Any, fmt: str) -> str:
+            return "-" if v is None else format(v, fmt)
+
+        table.add_row(
+            str(s["shot"]), f(s["location_mm"], ".0f"), f(s["measured_location_mm"], ".0f"),
+            f(s["swing_speed_mps"], ".2f"), f(s["pitch_speed_mps"], ".2f"),
+            f(s["hit_speed_mps"], ".2f"),
+            f(None if s["hit_speed_mps"] is None else s["hit_speed_mps"] * MPH_PER_MPS, ".1f"),
+            f(s["true_hit_speed_mps"], ".2f"), f(s["timing_error_ms"], "+.2f"),
+            "yes" if s["valid"] else s["reason"],
+        )
+    con.print(table)
+    summ = result["summary"]
+    con.print("summary: " + json.dumps(summ, default=float))
+    con.print(f"real-time factor {result['real_time_factor']:.1f} "
+              f"({result['simulated_s']:.1f} s simulated in {result['wall_s']:.1f} s), "
+              f"bus load {100 * result['bus_load']:.1f} %")
+    con.print(f"log: {result['log_path']}")
+    if "plot_path" in result:
+        con.print(f"plot: {result['plot_path']}")
