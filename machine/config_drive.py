@@ -6,8 +6,7 @@ import math
 from dataclasses import dataclass
 
 from .config_fields import ModelError, Section
-from .iso6358 import DM3_S_BAR
-from .units import BAR
+from .units import BAR, DM3_S_BAR
 
 
 @dataclass(frozen=True)

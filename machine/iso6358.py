@@ -19,7 +19,6 @@ from numba import njit
 
 RHO0 = 1.185  # kg/m^3, ISO 8778 reference atmosphere (ANR): 100 kPa, 20 degC, 65 % RH
 T0 = 293.15  # K, ISO 8778 reference temperature
-DM3_S_BAR = 1e-8  # m^3/(s Pa) per dm^3/(s bar)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
