@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from machine.iso6358 import DM3_S_BAR, RHO0, T0, flow, forward_flow, series
+from machine.iso6358 import RHO0, T0, flow, forward_flow, series
+from machine.units import DM3_S_BAR
 
 C = 2.0 * DM3_S_BAR
 B = 0.3
