@@ -1,12 +1,11 @@
 """The `batrig` command line: what a lab technician types.
 
-Each command module defines its click commands; this module gathers them under one
-group and turns a user's mistake into one line on stderr and exit status 2.
+Each command module defines its click commands; this module gathers them, lazily, under
+one group and turns a user's mistake into one line on stderr and exit status 2.
 """
 
 from __future__ import annotations
 
-import importlib
 import sys
 
 import click
@@ -14,43 +13,45 @@ import click
 from plc.errors import PlcError
 from solver.errors import BatrigError
 
-# Each command: the module that defines it and its name there. A command's module is
-# imported when the command runs (or is listed by --help): `batrig plc` must be ready at
-# its epoch, and importing every command's module (scipy, numba: ~6 s on a loaded 2-core
-# machine) would take most of that.
-COMMANDS = {
-    "bat": ("cli_bats", "bat"),
-    "bend": ("cli_bats", "bend"),
-    "demo": ("cli_bats", "demo"),
-    "impact": ("cli_impact", "impact"),
-    "wall": ("cli_impact", "wall"),
-    "fit-ball": ("cli_impact", "fit_ball_command"),
-    "machine": ("cli_hil", "machine_group"),  # cli_machine's group, with cli_hil's `run`
-    "plc": ("cli_plc", "plc_command"),
-    "session": ("cli_session", "session_command"),
-    "study": ("cli_study", "study"),
-    "log": ("cli_log", "log"),
-    "replay": ("cli_replay", "replay_command"),
-    "host": ("cli_hil", "host_command"),
+from .cli_common import LazyCommand, LazyGroup
+
+# The root knows each command by where it lives and its one-line help (the command's
+# docstring's first line; tests/test_cli_lazy.py holds them equal), so that `batrig --help`
+# imports no command module. Command modules never import each other: a group that takes
+# a command of another module (`machine run`) is given it here.
+COMMANDS: dict[str, LazyCommand] = {
+    "bat": LazyCommand("machine.cli_bats:bat", "The bat catalogue: list bats, show one."),
+    "bend": LazyCommand("machine.cli_bats:bend",
+                        "Three-point bend of Table 5 (Castigliano, bending + shear)."),
+    "demo": LazyCommand("machine.cli_bats:demo", "The catalogue and Table 5, then a short "
+                        "emulated test session logged to MCAP."),
+    "fit-ball": LazyCommand("machine.cli_impact:fit_ball_command", "Fit G0 and beta (Ginf "
+                            "held) to a measured load-cell curve (CSV: time_s, force_N)."),
+    "host": LazyCommand("machine.cli_hil:host_command", "Act as the lab's test software: "
+                        "request shots from a PLC on a bus, print reports."),
+    "impact": LazyCommand("machine.cli_impact:impact", "One normal impact of a pitched ball "
+                          "on the swinging bat (FE ball, flexible bat)."),
+    "log": LazyCommand("machine.cli_log:log", "Session logs (MCAP): what they hold, topics as "
+                       "CSV, recovery of broken logs."),
+    "machine": LazyCommand("machine.cli_machine:machine", "The emulated test machine: "
+                           "calibration, single swings and pitches, the CAN bus.",
+                           extra=("machine.cli_hil:run_command",
+                                  "machine.cli_surface:surface_command")),
+    "plc": LazyCommand("machine.cli_plc:plc_command", "Run the PLC program free-running on a "
+                       "CAN bus; print scan statistics at the end."),
+    "replay": LazyCommand("machine.cli_replay:replay_command", "Run the PLC again on a log's "
+                          "recorded field frames and compare its output frames."),
+    "session": LazyCommand("machine.cli_session:session_command",
+                           "Run a test session on the emulated machine and log it to MCAP."),
+    "study": LazyCommand("machine.cli_study:study", "Reproduce a figure or table of the paper "
+                         "(or `all` of them, with a report)."),
+    "wall": LazyCommand("machine.cli_impact:wall", "The ball fired at a rigid load cell "
+                        "(Fig 2) or at a free rigid mass."),
 }
 
 
-class LazyGroup(click.Group):
-    """A click group whose commands are imported on first use."""
-
-    def list_commands(self, ctx: click.Context) -> list[str]:
-        """Every command's name, in the order above."""
-        return list(COMMANDS)
-
-    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
-        """The command of that name, its module imported now; None if there is none."""
-        entry = COMMANDS.get(cmd_name)
-        if entry is None:
-            return None
-        return getattr(importlib.import_module(f"{__package__}.{entry[0]}"), entry[1])
-
-
-@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=LazyGroup, lazy=COMMANDS,
+             context_settings={"help_option_names": ["-h", "--help"]})
 def cli() -> None:
     """batrig: a virtual bat-testing machine (Smith, Shenoy & Axtell 2001)."""
 

@@ -15,11 +15,9 @@ from plc.config import load_config
 from solver.ball import load_ball
 from solver.bat import load_bat
 
-from . import cli_surface  # noqa: F401 - `machine surface` joins the group too
+from .buses import open_bus
 from .calibrate import calibrate, plc_config
 from .cli_common import emit_json
-from .cli_machine import machine as machine_group
-from .cli_plc import open_bus
 from .config import load_machine
 from .faults import parse_fault
 from .impactprovider import KINDS, impact_solver
@@ -114,8 +112,6 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
     else:
         click.echo(json.dumps(data, default=float))
 
-
-machine_group.add_command(run_command)
 
 
 @click.command("host")

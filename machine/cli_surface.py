@@ -12,13 +12,12 @@ from solver.bat import load_bat
 from solver.errors import ModelError
 
 from .cli_common import console, emit_json
-from .cli_machine import machine as machine_group
 from .impactsurface import CACHE_ENV, describe, load_surface
 
 MESHES = ("coarse", "default", "fine")
 
 
-@machine_group.command("surface")
+@click.command("surface")
 @click.option("--bat", "bat_name", required=True, metavar="NAME|FILE", help="Bat.")
 @click.option("--ball", "ball_name", required=True, metavar="NAME|FILE", help="Ball.")
 @click.option("--mesh", type=click.Choice(MESHES), default="coarse", show_default=True,

@@ -6,9 +6,7 @@ import math
 from dataclasses import dataclass
 
 from .config_fields import ModelError, Section
-from .iso6358 import DM3_S_BAR
-
-BAR = 1e5  # Pa
+from .units import BAR, DM3_S_BAR
 
 
 @dataclass(frozen=True)

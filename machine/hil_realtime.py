@@ -96,7 +96,7 @@ class RealtimeMachine:
 
     def open_bus(self) -> can.BusABC:
         """A python-can bus on the machine's interface and channel (shut at stop)."""
-        from .cli_plc import open_bus  # GROUP:PORT parsing and one-line errors, as the CLI's
+        from .buses import open_bus  # GROUP:PORT parsing and one-line errors, as the CLI's
 
         bus = open_bus(self.interface, self.channel, None)
         self._buses.append(bus)

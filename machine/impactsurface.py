@@ -358,9 +358,9 @@ def write_surface(surface: ImpactSurface, folder: Path) -> Path:
 def build_surface(spec: SurfaceSpec, workers: int | None = None,
                   progress: bool = False) -> ImpactSurface:
     """Solve every node of spec's grid in `workers` processes (a rich bar if progress)."""
+    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
-    from .cli_common import console
     from .studies.backends import LocalPool
 
     n_loc = len(spec.grid.locations_m)
@@ -368,7 +368,7 @@ def build_surface(spec: SurfaceSpec, workers: int | None = None,
     table: list[np.ndarray | None] = [None] * n_loc
     tasks = [LocationTask(spec, i) for i in range(n_loc)]
     bar = Progress("impact surface", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                   console=console(), transient=True, disable=not progress)
+                   console=Console(stderr=True), transient=True, disable=not progress)
     with bar, contextlib.closing(LocalPool(n)) as pool:
         task = bar.add_task("solves", total=spec.grid.size)
         for i, rows in pool.map_unordered(tasks, solve_location):
