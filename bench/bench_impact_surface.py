@@ -21,17 +21,17 @@ from pathlib import Path
 
 import numpy as np
 
-from machine.calibrate import calibrate, plc_config
-from machine.config import load_machine
-from machine.flight import fly
-from machine.impact import Contact, resolve_hit
-from machine.impactprovider import DirectImpact, SurfaceImpact
-from machine.impactsurface import load_surface
-from machine.plant import Flight
-from machine.protocols import sweep
-from machine.rig import Rig
-from machine.session import Session
-from machine.surfacecheck import compare, direct_results, random_contacts
+from machine.config.machine import load_machine
+from machine.plant.flight import fly
+from machine.plant.impact import Contact, resolve_hit
+from machine.plant.impactprovider import DirectImpact, SurfaceImpact
+from machine.plant.impactsurface import load_surface
+from machine.plant.plant import Flight
+from machine.plant.surfacecheck import compare, direct_results, random_contacts
+from machine.rig.rig import Rig
+from machine.session.calibrate import calibrate, plc_config
+from machine.session.protocols import sweep
+from machine.session.session import Session
 from solver.ball import load_ball
 from solver.bat import load_bat
 

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import can
 
-from machine import mcaplog
-from machine.mcaplog import SessionLog
+from machine.log import writer as mcaplog
+from machine.log.writer import SessionLog
 from plc.fieldbus import database, rate_hz
 
 REPEATS = 5

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 import time
 
-from machine.calibrate import calibrate, pressure_for_speed
-from machine.config import load_machine
-from machine.rig import Rig
+from machine.config.machine import load_machine
+from machine.rig.rig import Rig
+from machine.session.calibrate import calibrate, pressure_for_speed
 from solver.bat import load_bat
 
 

@@ -3,7 +3,7 @@
     python bench/bench_realtime.py            one run: PLC scan time and lateness, the
                                               machine's lag (at contact and elsewhere), the
                                               step cost at contact, the shots
-    python bench/bench_realtime.py --loop 10  tests/test_hil.py ten times in a row while the
+    python bench/bench_realtime.py --loop 10  tests/test_session_hil.py ten times in a row while the
                                               rest of the test suite runs beside it; the pass
                                               count and each run's figures
 
@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from machine.hilrun import EXE, run_three
+from machine.session.hilrun import EXE, run_three
 
 ROOT = Path(__file__).resolve().parents[1]
 SHOTS = [(700.0, 22.0, 27.0), (650.0, 22.0, 27.0), (750.0, 22.0, 27.0)]
@@ -63,10 +63,10 @@ def one_run() -> bool:
 
 
 def loop(n: int) -> int:
-    """tests/test_hil.py n times while the rest of the suite runs beside it; failures."""
+    """tests/test_session_hil.py n times while the rest of the suite runs beside it; failures."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     beside = subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-m", "not slow",
-                               "--deselect", "tests/test_hil.py", "-p", "no:cacheprovider"],
+                               "--deselect", "tests/test_session_hil.py", "-p", "no:cacheprovider"],
                               cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               env=env)
     passed = 0
@@ -76,7 +76,7 @@ def loop(n: int) -> int:
                 beside = subprocess.Popen(beside.args, cwd=ROOT, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL, env=env)
             t0 = time.perf_counter()
-            out = subprocess.run([sys.executable, "-m", "pytest", "-q", "tests/test_hil.py",
+            out = subprocess.run([sys.executable, "-m", "pytest", "-q", "tests/test_session_hil.py",
                                   "-p", "no:cacheprovider", "-k", "udp_multicast"],
                                  cwd=ROOT, capture_output=True, text=True, env=env)
             ok = out.returncode == 0
@@ -96,7 +96,7 @@ def loop(n: int) -> int:
 def main() -> None:
     """Entry: one run's figures, or the loop."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--loop", type=int, default=0, help="run tests/test_hil.py N times")
+    ap.add_argument("--loop", type=int, default=0, help="run tests/test_session_hil.py N times")
     args = ap.parse_args()
     if args.loop:
         sys.exit(1 if loop(args.loop) else 0)

@@ -20,11 +20,11 @@ from collections import Counter
 from itertools import islice
 from pathlib import Path
 
-from machine.calibrate import calibrate, plc_config
-from machine.config import load_machine
-from machine.logread import iter_frames, log_info
-from machine.session import Session, ShotPlan
-from machine.sessionlog import open_session_log
+from machine.config.machine import load_machine
+from machine.log.read import iter_frames, log_info
+from machine.session.calibrate import calibrate, plc_config
+from machine.session.recorder import open_session_log
+from machine.session.session import Session, ShotPlan
 from plc.fieldbus import database
 from plc.packing import layout
 from solver.ball import load_ball

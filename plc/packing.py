@@ -13,7 +13,7 @@ into place. `FrameLayout` is built once per DBC message and gives what cantools 
   a longer payload cut to the frame's length, a shorter one refused by cantools itself.
 
 A message whose layout is not like that (big-endian, IEEE float, multiplexed, longer than
-8 bytes) is handed to cantools whole. tests/test_packing.py checks both directions against
+8 bytes) is handed to cantools whole. tests/test_plc_packing.py checks both directions against
 cantools for every frame of both DBC files.
 """
 

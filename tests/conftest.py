@@ -54,7 +54,7 @@ def surface_cache(request, tmp_path_factory):
     (without the cache plugin: a temporary folder). It is exported as BATRIG_SURFACE_CACHE,
     so a test's subprocess (`batrig machine run`, `batrig session --impact surface`)
     finds the surface there instead of building it. Returns (folder, surface)."""
-    from machine.impactsurface import CACHE_ENV, load_surface
+    from machine.plant.impactsurface import CACHE_ENV, load_surface
     from solver.ball import load_ball
     from solver.bat import load_bat
 

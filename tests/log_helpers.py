@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from mcap.records import Message, MessageIndex
 from mcap.stream_reader import StreamReader
 
-from machine.mcaplog import SessionLog
+from machine.log.writer import SessionLog
 from plc.fieldbus import database
 
 SAMPLE_FRAMES = ("TorqueSamples", "AngleSamples")

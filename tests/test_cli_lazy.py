@@ -9,14 +9,14 @@ import sys
 
 import click
 
-from machine.cli import COMMANDS, cli
-from machine.cli_common import load_command
+from machine.cli.common import load_command
+from machine.cli.main import COMMANDS, cli
 
 HEAVY = ("numpy", "scipy", "numba", "cantools", "mcap", "matplotlib")
 
 PROBE = """
 import json, sys
-from machine.cli import main
+from machine.cli.main import main
 try:
     main({argv!r})
 except SystemExit:

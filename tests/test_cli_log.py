@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from machine import logtopics as lt
+from machine.log import topics as lt
 from tests.cli_helpers import assert_user_error, run, run_json
 from tests.log_helpers import METADATA, write_session, write_shot
 

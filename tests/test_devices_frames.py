@@ -9,15 +9,15 @@ import can
 import numpy as np
 import pytest
 
-from machine import drive_kernel as k
-from machine import pitcher_kernel as pk
-from machine.calibrate import calibrate, plc_config
-from machine.config import load_machine
-from machine.config_devices import AnalogSpec, SwitchSpec
-from machine.config_pitch import RPM
+from machine.config.devices import AnalogSpec, SwitchSpec
+from machine.config.machine import load_machine
+from machine.config.pitch import RPM
 from machine.devices.codec import frame_bits_nominal
 from machine.devices.gates import plane_times
-from machine.rig import Rig
+from machine.plant import drive_kernel as k
+from machine.plant import pitcher_kernel as pk
+from machine.rig.rig import Rig
+from machine.session.calibrate import calibrate, plc_config
 from plc import fieldbus
 from plc.fieldbus import unwrap_us, wrap_us
 from solver.bat import load_bat

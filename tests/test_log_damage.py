@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from machine import logtopics as lt
+from machine.log import topics as lt
 
 from .cli_helpers import assert_user_error, run
 from .test_session_log import run_session

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from machine import logtopics as lt
-from machine.logread import iter_messages, iter_timed_frames, log_info
-from machine.logrecover import recover
+from machine.log import topics as lt
+from machine.log.read import iter_messages, iter_timed_frames, log_info
+from machine.log.recover import recover
 from plc.fieldbus import database
 
 from .cli_helpers import assert_user_error, run, run_json

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from machine.calibrate import calibrate, plc_config
-from machine.config import load_machine
-from machine.faults import parse_fault
-from machine.session import Session, ShotPlan
+from machine.config.machine import load_machine
+from machine.rig.faults import parse_fault
+from machine.session.calibrate import calibrate, plc_config
+from machine.session.session import Session, ShotPlan
 from plc.sequence import Limits
 from plc.states import State
 from solver.ball import load_ball

@@ -9,13 +9,13 @@ from pathlib import Path
 import can
 import pytest
 
-from machine import realtime
-from machine.calibrate import calibrate, plc_config
-from machine.config import load_machine
-from machine.logread import iter_messages, log_info
-from machine.logtopics import PLC_LOG
-from machine.session import Session, ShotPlan
-from machine.sessionlog import open_session_log
+from machine.config.machine import load_machine
+from machine.log.read import iter_messages, log_info
+from machine.log.topics import PLC_LOG
+from machine.session import realtime
+from machine.session.calibrate import calibrate, plc_config
+from machine.session.recorder import open_session_log
+from machine.session.session import Session, ShotPlan
 from solver.ball import load_ball
 from solver.bat import load_bat
 

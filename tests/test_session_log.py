@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from machine import drive_kernel as k
-from machine import logtopics as lt
-from machine.calibrate import calibrate, plc_config
-from machine.config import load_machine
-from machine.logread import iter_messages, iter_timed_frames, log_info
-from machine.session import Session, ShotPlan
-from machine.sessionlog import open_session_log
+from machine.config.machine import load_machine
+from machine.log import topics as lt
+from machine.log.read import iter_messages, iter_timed_frames, log_info
+from machine.plant import drive_kernel as k
+from machine.session.calibrate import calibrate, plc_config
+from machine.session.recorder import open_session_log
+from machine.session.session import Session, ShotPlan
 from plc.fieldbus import database
 from solver.ball import load_ball
 from solver.bat import load_bat

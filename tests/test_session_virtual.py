@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from machine.calibrate import calibrate, plc_config
-from machine.config import load_machine
-from machine.session import Session, ShotPlan
+from machine.config.machine import load_machine
+from machine.session.calibrate import calibrate, plc_config
+from machine.session.session import Session, ShotPlan
 from solver.ball import load_ball
 from solver.bat import load_bat
 

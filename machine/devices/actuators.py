@@ -15,10 +15,10 @@ import numpy as np
 from plc import fieldbus
 from plc.fieldbus import wrap_us
 
-from .. import drive_kernel as k
-from ..config_devices import StatusSpec
-from ..config_pitch import RPM
-from ..plant import Plant, PlantChunk
+from ..config.devices import StatusSpec
+from ..config.pitch import RPM
+from ..plant import drive_kernel as k
+from ..plant.plant import Plant, PlantChunk
 from .base import INSPECT_LAST, Device, act_time_ns
 
 POSITIONS = ("centre", "extend", "retract")

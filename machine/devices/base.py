@@ -12,7 +12,7 @@ import numpy as np
 from plc import fieldbus
 from plc.packing import layout
 
-from ..plant import Plant, PlantChunk
+from ..plant.plant import Plant, PlantChunk
 from .codec import Codec, limits
 
 INSPECT_LAST = 256  # records a device keeps for inspection (edges, releases): recent shots'

@@ -9,13 +9,13 @@ import numpy as np
 
 from plc import fieldbus
 
-from .. import drive_kernel as k
-from .. import pitcher_kernel as pk
-from ..config import BusConfig, MachineConfig
-from ..config_devices import AnalogSpec, CurtainSpec, GateSpec, StatusSpec, SwitchSpec
-from ..config_drive import BAR
-from ..config_pitch import RPM
-from ..plant import Plant
+from ..config.devices import AnalogSpec, CurtainSpec, GateSpec, StatusSpec, SwitchSpec
+from ..config.drive import BAR
+from ..config.machine import BusConfig, MachineConfig
+from ..config.pitch import RPM
+from ..plant import drive_kernel as k
+from ..plant import pitcher_kernel as pk
+from ..plant.plant import Plant
 from .actuators import FeedNode, SafetyNode, ValveNode, WheelNode
 from .base import Device, device_rng
 from .gates import GateTerminal

@@ -17,8 +17,8 @@ import numpy as np
 
 from plc.fieldbus import wrap_us
 
-from ..config_devices import GATE_CHANNELS, CurtainSpec, GateSpec
-from ..plant import Flight, Plant, PlantChunk
+from ..config.devices import GATE_CHANNELS, CurtainSpec, GateSpec
+from ..plant.plant import Flight, Plant, PlantChunk
 from .base import INSPECT_LAST, Device
 from .codec import saturate
 

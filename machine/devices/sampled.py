@@ -20,8 +20,8 @@ from scipy.signal import butter, lfilter_zi
 
 from plc.packing import IDENTITY, LINEAR, FrameLayout
 
-from ..config_devices import AnalogSpec
-from ..plant import Plant, PlantChunk
+from ..config.devices import AnalogSpec
+from ..plant.plant import Plant, PlantChunk
 from . import sampling_kernel as sk
 from .base import Device
 from .codec import limits

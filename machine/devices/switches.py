@@ -16,9 +16,9 @@ import numpy as np
 from plc.config import SWITCH_CHANNELS
 from plc.fieldbus import wrap_us
 
-from .. import drive_kernel as k
-from ..config_devices import SwitchSpec
-from ..plant import Plant, PlantChunk
+from ..config.devices import SwitchSpec
+from ..plant import drive_kernel as k
+from ..plant.plant import Plant, PlantChunk
 from .base import INSPECT_LAST, Device
 from .switch_kernel import value_range
 

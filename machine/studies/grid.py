@@ -1,6 +1,6 @@
 """The studies' grids: locations on the hitting surface, wall thicknesses.
 
-The syntax (`START:STOP:STEP` or `a,b,c`) is machine/grid.py's, shared by every command.
+The syntax (`START:STOP:STEP` or `a,b,c`) is machine/config/grid.py's, shared by every command.
 Locations are mm from the knob (docs/design.md §4); wall thicknesses are mm.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from solver.errors import ModelError
 
-from .. import grid
+from ..config import grid
 from .errors import StudyError
 
 # The solver's hitting surface: the grips end at 250 mm, the catalogue bats at 860 mm.
@@ -16,7 +16,7 @@ HITTING_SURFACE_MM = (250.0, 860.0)
 
 
 def parse_grid(text: str, option: str) -> tuple[float, ...]:
-    """machine.grid.parse_grid, its error as the studies' StudyError."""
+    """machine.config.grid.parse_grid, its error as the studies' StudyError."""
     try:
         return grid.parse_grid(text, option)
     except ModelError as exc:

@@ -91,7 +91,7 @@ def table5() -> StudyOutput:
         notes.append("Not reproduced: Table 4's braided sleeve (0.28 mm, ±45°) stiffens the "
                      "model's ash bat less than the paper's (solver/data/bats/"
                      "reinforced-braided.toml says why; "
-                     "tests/test_table5.py holds the figure).")
+                     "tests/test_solver_table5.py holds the figure).")
     return StudyOutput(
         name="table5", title="Table 5: three-point bend, 70 kgf at 430 mm, supports 150/710 mm",
         conditions={"load_N": 686.5, "supports_mm": [150.0, 710.0], "bats": list(TABLE5_BATS)},

@@ -1,0 +1,141 @@
+"""Pieces shared by the CLI's command modules: console, JSON output, units, lazy groups."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import click
+from click.utils import make_default_short_help
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
+
+from ..units import MPH_PER_MPS
+
+if TYPE_CHECKING:
+    from ..session.run import PreparedSession
+    from ..session.session import ShotOutcome
+
+__all__ = ["MPH_PER_MPS", "LazyCommand", "LazyGroup", "console", "emit_json", "load_command",
+           "print_session", "run_with_progress"]
+
+
+
+def console() -> Console:
+    """A rich console; 120 columns when the output is not a terminal."""
+    # A pipe or a CI log has no width; rich would fold the tables to 80 columns.
+    return Console(highlight=False, width=None if sys.stdout.isatty() else 120)
+
+
+def emit_json(data: Any) -> None:
+    """Print data as indented JSON on stdout."""
+    click.echo(json.dumps(data, indent=2))
+
+
+class LazyCommand(NamedTuple):
+    """A command the root knows by name: where it lives (`module:attr`), its one-line help,
+    and commands of other modules it gathers when it is a group (`module:attr` each)."""
+
+    target: str
+    short_help: str
+    extra: tuple[str, ...] = ()
+
+
+def load_command(target: str) -> click.Command:
+    """The click command at `module:attr`, its module imported now."""
+    module_name, attr = target.split(":")
+    return getattr(importlib.import_module(module_name), attr)
+
+
+class LazyGroup(click.Group):
+    """A click group that imports a command's module only when the command is run or its
+    own help is shown (click's documented lazy-loading pattern).
+
+    The group's own help lists each command from its stored one-line help, so that
+    `batrig --help` imports none of the numerical libraries the commands use.
+    """
+
+    def __init__(self, *args: Any, lazy: dict[str, LazyCommand] | None = None,
+                 **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.lazy = dict(lazy or {})
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        """Every command's name, loaded or not, sorted."""
+        return sorted({*super().list_commands(ctx), *self.lazy})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        """The command `cmd_name`, its module (and those of the commands it gathers) imported."""
+        if cmd_name in self.lazy and cmd_name not in self.commands:
+            entry = self.lazy[cmd_name]
+            command = load_command(entry.target)
+            if entry.extra:
+                assert isinstance(command, click.Group), entry.target
+                for target in entry.extra:
+                    command.add_command(load_command(target))
+            self.add_command(command, cmd_name)
+        return super().get_command(ctx, cmd_name)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """The command list of the help page, from the stored one-line helps."""
+        names = [n for n in self.list_commands(ctx)
+                 if n in self.lazy or not self.commands[n].hidden]
+        if not names:
+            return
+        # As click's own: each help cut to one line beside the longest name.
+        limit = formatter.width - 6 - max(len(n) for n in names)
+        rows = [(n, make_default_short_help(self.lazy[n].short_help, limit)
+                 if n not in self.commands else self.commands[n].get_short_help_str(limit))
+                for n in names]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
+
+def run_with_progress(prep: PreparedSession, log_dir: Path, plot: bool,
+                      quiet: bool = False) -> dict[str, Any]:
+    """Run a prepared session with a transient progress bar (none when quiet)."""
+    # Imported here: the root imports this module, and `batrig --help` must stay light.
+    from ..session.run import run_session
+
+    with Progress(console=console(), transient=True, disable=quiet) as bar:
+        task = bar.add_task("shots", total=prep.total_shots)
+
+        def done(o: ShotOutcome) -> None:
+            bar.update(task, advance=1,
+                       description=f"shot {o.shot_id} at {o.plan.location_mm:g} mm")
+
+        return run_session(prep, log_dir, plot, done)
+
+
+def print_session(result: dict[str, Any]) -> None:
+    """The table of a session's shots and its summary lines, as `batrig session` prints them."""
+    con = console()
+    table = Table(title="Shots (measured by the machine; true hit speed from the solver)")
+    for col in ("shot", "aim mm", "meas. mm", "swing m/s", "pitch m/s", "hit m/s", "hit mph",
+                "true hit m/s", "timing ms", "valid"):
+        table.add_column(col, justify="right")
+    for s in result["shots"]:
+        def f(v: Any, fmt: str) -> str:
+            return "-" if v is None else format(v, fmt)
+
+        table.add_row(
+            str(s["shot"]), f(s["location_mm"], ".0f"), f(s["measured_location_mm"], ".0f"),
+            f(s["swing_speed_mps"], ".2f"), f(s["pitch_speed_mps"], ".2f"),
+            f(s["hit_speed_mps"], ".2f"),
+            f(None if s["hit_speed_mps"] is None else s["hit_speed_mps"] * MPH_PER_MPS, ".1f"),
+            f(s["true_hit_speed_mps"], ".2f"), f(s["timing_error_ms"], "+.2f"),
+            "yes" if s["valid"] else s["reason"],
+        )
+    con.print(table)
+    summ = result["summary"]
+    con.print("summary: " + json.dumps(summ, default=float))
+    con.print(f"real-time factor {result['real_time_factor']:.1f} "
+              f"({result['simulated_s']:.1f} s simulated in {result['wall_s']:.1f} s), "
+              f"bus load {100 * result['bus_load']:.1f} %")
+    con.print(f"log: {result['log_path']}")
+    if "plot_path" in result:
+        con.print(f"plot: {result['plot_path']}")

@@ -1,0 +1,120 @@
+"""CLI group `log`: look into a session's MCAP log, export a topic, recover a broken log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+from rich.markup import escape
+from rich.table import Table
+
+from ..log.read import export_topic, log_info
+from .common import console, emit_json
+
+_FILE = click.Path(path_type=Path)  # existence is checked by the reader: one clear line
+
+
+@click.group("log")
+def log() -> None:
+    """Session logs (MCAP): what they hold, topics as CSV, recovery of broken logs."""
+
+
+@log.command("info")
+@click.argument("file", type=_FILE)
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+def info(file: Path, as_json: bool) -> None:
+    """What a log holds: duration, topics and message counts, shots, configuration.
+
+    Also reads a log whose session was killed (no footer): everything up to the last
+    chunk that was flushed, i.e. every completed shot.
+    """
+    data = log_info(file)
+    if as_json:
+        emit_json(data)
+        return
+    rec = data["recovered"]
+    if data["complete"]:
+        status = "complete"
+    elif data["damage"] and not data["cut"]:
+        status = (f"damaged {data['damage']}; read up to there (`batrig log recover` keeps "
+                  "every record that reads)")
+    elif data["truncated"]:
+        status = "unfinished (writer killed): read up to the last complete chunk"
+    elif rec:
+        status = (f"recovered from {rec.get('source', '?')} ({rec.get('messages', '?')} "
+                  f"messages kept; {rec.get('reason', '')})")
+    else:
+        reason = data["interruption"].get("reason", "")
+        status = f"interrupted ({reason})" if reason else "interrupted"
+    con = console()
+    con.print(escape(f"{data['path']}: {status}"))  # a log's text is not markup
+    shots = data["shots"]
+    con.print(f"{data['duration_s']:.3f} s of session time, {shots} shot"
+              f"{'' if shots == 1 else 's'}, {sum(data['topics'].values())} messages")
+    t = Table(title="Topics")
+    t.add_column("topic")
+    t.add_column("messages", justify="right")
+    for topic, count in data["topics"].items():
+        t.add_row(escape(topic), str(count))
+    con.print(t)
+    if data["config"]:
+        c = Table(title="Session configuration")
+        c.add_column("key")
+        c.add_column("value")
+        for key, value in data["config"].items():
+            c.add_row(escape(key), escape(value))
+        con.print(c)
+    if data["attachments"]:
+        con.print(escape("attachments: " + ", ".join(data["attachments"])))
+
+
+@log.command("export")
+@click.argument("file", type=_FILE)
+@click.option("--topic", required=True, help="Topic to export, e.g. /can/TorqueSamples.")
+@click.option("--csv", "out", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="CSV file to write (time_s, then one column per field, units in [ ]).")
+def export(file: Path, topic: str, out: Path) -> None:
+    """Write one topic of a log as CSV for analysis in a spreadsheet."""
+    rows = export_topic(file, topic, out)
+    click.echo(f"{rows} rows of {topic} written to {out}")
+
+
+@log.command("to-can")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
+def to_can(file: Path, out: Path) -> None:
+    """Convert a log's CAN frames to python-can's ASC, BLF or candump .log format."""
+    from solver.errors import ModelError
+
+    from ..log.canio import to_can_log
+
+    if out.suffix.lower() not in (".asc", ".blf", ".log"):
+        raise ModelError(f"output '{out}' must end in .asc, .blf or .log")
+    if not file.exists():
+        raise ModelError(f"log '{file}' does not exist")
+    n = to_can_log(file, out)
+    click.echo(f"{n} frames written to {out}")
+
+
+@log.command("recover")
+@click.argument("file", type=_FILE)
+@click.option("-o", "--output", "out", required=True,
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="The MCAP file to write (refused if it exists, unless --overwrite).")
+@click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
+@click.option("--json", "as_json", is_flag=True, help="Print what was recovered as JSON.")
+def recover_command(file: Path, out: Path, overwrite: bool, as_json: bool) -> None:
+    """Rebuild a valid, finished MCAP log from a killed session's .mcap.part or a damaged log.
+
+    Keeps every record that reads: schemas, channels, metadata, attachments and every
+    complete message (every shot completed before the kill), with their topics and
+    times, and adds a `recovered` metadata record (source, messages kept, what was wrong).
+    """
+    from ..log.recover import recover
+
+    meta = recover(file, out, overwrite=overwrite)
+    if as_json:
+        emit_json(meta)
+        return
+    click.echo(f"{meta['messages']} messages ({meta['shots']} shots) recovered from {file} "
+               f"to {out}: {meta['reason']}")

@@ -1,0 +1,191 @@
+"""What a session writes to its MCAP log, on top of machine/log/writer.py's SessionLog.
+
+The session hands every CAN frame to `can_frame`; this module adds the bat's joint state
+(angle, speed, torque from the potentiometer and torque-cell frames), the PLC's state
+changes and events, shot requests, reports and the solver's result per shot, and the
+attachments a replay needs (DBCs, bat/ball/machine TOML, PLC configuration).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import can
+
+from plc.config import dumps as plc_dumps
+from plc.fieldbus import database
+from plc.packing import layout
+from solver.catalogue import resolve
+
+from ..config.machine import MachineConfig, resolve_machine
+from ..log.writer import SessionLog
+from ..units import MPH_PER_MPS, MPS_PER_MPH
+
+JOINT_EVERY = 5  # one JointStates per 5 angle frames (250 Hz): plenty to plot a swing
+
+
+class SessionRecorder:
+    """A session's log: frames in, derived records alongside; a context manager."""
+
+    def __init__(self, path: Path, metadata: dict[str, str],
+                 attachments: dict[str, bytes]) -> None:
+        self.path = path
+        self.log = SessionLog(path, metadata, attachments)
+        db = database()
+        self._angle_id = db.get_message_by_name("AngleSamples").frame_id
+        self._torque_id = db.get_message_by_name("TorqueSamples").frame_id
+        self._angle_msg = layout("AngleSamples")  # FrameLayout: cantools' values, faster
+        self._torque_msg = layout("TorqueSamples")
+        self._torque = 0.0
+        self._torque_data: bytes | None = None
+        self._angle_frames = 0
+        self._last_angle: tuple[int, float] | None = None
+        self._session: Any = None
+        self._events = 0
+        self._notes = 0
+        self._operator = 0
+
+    def attach_session(self, session: Any) -> None:
+        """Follow this session's PLC events (logged once a step, after its frames)."""
+        if self._session is not session:
+            self._session = session
+            session.after_step.append(self.events)
+
+    def can_frame(self, t_ns: int, msg: can.Message, sender: str) -> None:
+        """Log one frame (and what follows from it)."""
+        self.log.can_frame(t_ns, msg, sender)
+        # A payload shorter than its frame is logged raw only (it does not decode).
+        if msg.arbitration_id == self._torque_id:
+            if len(msg.data) >= self._torque_msg.length:
+                self._torque_data = msg.data  # decoded only when a joint state goes out
+        elif msg.arbitration_id == self._angle_id and len(msg.data) >= self._angle_msg.length:
+            self._angle_frames += 1
+            if self._angle_frames % JOINT_EVERY == 0:
+                if self._torque_data is not None:
+                    self._torque = float(self._torque_msg.decode(self._torque_data)["Torque3"])
+                a = math.radians(float(self._angle_msg.decode(msg.data)["Angle3"]))
+                w = 0.0
+                if self._last_angle is not None and t_ns > self._last_angle[0]:
+                    w = (a - self._last_angle[1]) / ((t_ns - self._last_angle[0]) * 1e-9)
+                self._last_angle = (t_ns, a)
+                self.log.bat_state(t_ns, a, w, self._torque)
+
+    def events(self, t_ns: int) -> None:
+        """Log what happened since the last step: PLC events, fault and operator notes."""
+        s = self._session
+        if self.log.closed:
+            return  # the recorder was closed before its session
+        # Each counter moves on before its record is written: an interrupted call leaves
+        # nothing to write twice.
+        while self._notes < len(s.faults.notes):
+            t_ev, text = s.faults.notes[self._notes]
+            self._notes += 1
+            self.log.plc_event(t_ev, text, 3, name="fault")
+        while self._operator < len(s.notes):
+            t_ev, text = s.notes[self._operator]
+            self._operator += 1
+            self.log.plc_event(t_ev, text, 2, name="operator")
+        while self._events < len(s.program.events):
+            t_ev, text = s.program.events[self._events]
+            self._events += 1
+            level = 4 if "ABORTING" in text or "refused" in text else 2
+            self.log.plc_event(t_ev, text, level)
+            if "->" in text:
+                state = text.split("->", 1)[1].split(":")[0].strip()
+                self.log.plc_state(t_ev, state, s.program.fault.name)
+
+    def shot(self, session: Any, outcome: Any) -> None:
+        """Log one finished shot (request, report, solver) and flush its chunk."""
+        d = outcome.as_dict()
+        self.log.shot_request(outcome.start_ns, {"shot": outcome.shot_id,
+                                                 "location_mm": outcome.plan.location_mm,
+                                                 "swing_speed_mps": outcome.plan.swing_mps,
+                                                 "pitch_speed_mps": outcome.plan.pitch_mps})
+        self.log.shot_report(outcome.end_ns, d)
+        hit = outcome.hit
+        if hit is not None and hit.result is not None:
+            r = hit.result
+            self.log.solver_result(hit.contact.t_ns, r.as_dict(), r.t_s, r.force_N,
+                                   r.pivot_reaction_N)
+        self.log.flush()
+
+    def summary(self, session: Any, result: dict[str, Any]) -> None:
+        """The session's summary as a last PLC-log line (the metadata is written first)."""
+        self.log.plc_event(session.t_ns, "session summary: " + json.dumps(
+            result["summary"], default=float), 2, name="session")
+
+    def __enter__(self) -> SessionRecorder:
+        return self
+
+    def __exit__(self, *exc: Any) -> Any:
+        # The log marks an interrupted session and keeps its flushed shots.
+        return self.log.__exit__(*exc)
+
+
+def log_path(log_dir: Path, metadata: dict[str, str]) -> Path:
+    """A new file name in log_dir: session-<bat>-seed<N>[-k].mcap."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"session-{metadata.get('bat_id') or metadata['bat']}-seed{metadata['seed']}"
+    path = log_dir / f"{stem}.mcap"
+    k = 2
+    while path.exists() or path.with_suffix(".mcap.part").exists():
+        path = log_dir / f"{stem}-{k}.mcap"
+        k += 1
+    return path
+
+
+def open_session_log(log_dir: Path, metadata: dict[str, str], bat: Any, ball: Any,
+                     machine: MachineConfig, cfg: Any) -> SessionRecorder:
+    """The recorder for a new session, with its attachments."""
+    def read(kind: str, name: str) -> bytes:
+        return resolve(kind, name).read_bytes()
+
+    attachments = {
+        f"bat/{bat.name}.toml": _source(lambda: read("bats", metadata["bat"])),
+        f"ball/{ball.name}.toml": _source(lambda: read("balls", metadata["ball"])),
+        f"machine/{machine.name}.toml": _source(
+            lambda: resolve_machine(metadata["machine"]).read_bytes()),
+        "plc/config.toml": plc_dumps(cfg).encode(),
+        "plc/calibration_state.json": json.dumps({"correction_ns": 0}).encode(),
+    }
+    return SessionRecorder(log_path(log_dir, metadata), metadata, attachments)
+
+
+def _source(read: Any) -> bytes:
+    try:
+        return read()
+    except Exception:  # noqa: BLE001 - a derived bat has no file of its own; note it
+        return b"# no source file (built in code)\n"
+
+
+def plot_hit_speeds(log: Path, shots: list[dict[str, Any]]) -> Path | None:
+    """A PNG of hit speed vs location (measured and the solver's) next to the log."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pts = [s for s in shots if s["hit_speed_mps"]]
+    if not pts:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
+    ax.plot([s["measured_location_mm"] or s["location_mm"] for s in pts],
+            [s["hit_speed_mps"] for s in pts], "o", label="measured (light gates)")
+    true = [s for s in pts if s["true_hit_speed_mps"]]
+    ax.plot([s["true_location_mm"] for s in true], [s["true_hit_speed_mps"] for s in true],
+            "x", label="solver (at the bat)")
+    ax.set_xlabel("impact location, mm from the knob")
+    ax.set_ylabel("hit-ball speed, m/s")
+    right = ax.secondary_yaxis("right", functions=(lambda v: v * MPH_PER_MPS,
+                                                          lambda v: v * MPS_PER_MPH))
+    right.set_ylabel("mph")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    out = log.with_suffix(".png")
+    fig.savefig(out)
+    plt.close(fig)
+    return out
