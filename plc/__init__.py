@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from .config import PlcConfig, load_config, write_config
     from .errors import PlcConfigError, PlcError
+    from .events import Event, Level
     from .fieldbus import database
     from .runtime import ScanRuntime
     from .sequence import ShotSequence
@@ -14,9 +15,11 @@ if TYPE_CHECKING:
 # The public names, each imported from its module on first use (PEP 562), so that
 # `import plc` stays cheap (python-can's can/__init__.py does the same).
 _NAMES = {
+    "Event": "events",
     "Command": "states",
     "Mode": "states",
     "PlcConfig": "config",
+    "Level": "events",
     "PlcConfigError": "errors",
     "PlcError": "errors",
     "ScanRuntime": "runtime",
@@ -28,6 +31,8 @@ _NAMES = {
 }
 __all__ = [
     "Command",
+    "Event",
+    "Level",
     "Mode",
     "PlcConfig",
     "PlcConfigError",

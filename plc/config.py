@@ -19,11 +19,12 @@ from typing import Any
 import numpy as np
 
 from .errors import PlcConfigError
+from .fieldbus import names
 
 FORMAT = "batrig-plc-config"
 VERSION = 1
-SWITCH_CHANNELS = ("home", "progress", "impact_zone", "brake_zone", "overtravel")
-GATE_CHANNELS = ("in_a", "in_b", "out_a", "out_b")
+SWITCH_CHANNELS = names("SwitchEdge", "Channel")  # home, progress, ..., overtravel
+GATE_CHANNELS = names("GateEdge", "Channel")  # in_a, in_b, out_a, out_b
 # The scan watchdog: a scan longer than this faults SCAN_OVERRUN. Real PLCs set it as a
 # multiple of the cycle (a CODESYS task's watchdog, an S7's cycle monitoring time), long
 # enough that the odd slow cycle passes, short enough that a stuck program is caught

@@ -19,12 +19,6 @@ DBC_NAME = "batrig.dbc"
 HOST_DBC_NAME = "host.dbc"  # the lab software's interface to the PLC, on the same bus
 TIME_WRAP_US = 1 << 32  # timestamps in frames are session microseconds modulo 2^32
 
-# NMT states carried by heartbeats (CiA 301)
-NMT_BOOT_UP = 0
-NMT_STOPPED = 4
-NMT_OPERATIONAL = 5
-NMT_PRE_OPERATIONAL = 127
-
 
 def dbc_path() -> Path:
     """Path of the packaged DBC file."""
@@ -53,6 +47,31 @@ def message(name: str) -> Message:
     return database().get_message_by_name(name)
 
 
+@cache
+def choices(message_name: str, signal: str) -> dict[str, int]:
+    """A signal's value table (its DBC VAL_ line): name -> raw value, in value order."""
+    table = message(message_name).get_signal_by_name(signal).choices
+    if not table:
+        raise KeyError(f"{message_name}.{signal} has no value table in the DBC")
+    return {str(name): int(value) for value, name in sorted(table.items())}
+
+
+def names(message_name: str, signal: str) -> tuple[str, ...]:
+    """A value table's names indexed by raw value (the table must number them 0..n-1)."""
+    table = choices(message_name, signal)
+    if list(table.values()) != list(range(len(table))):
+        raise ValueError(f"{message_name}.{signal}'s values are not 0..{len(table) - 1}")
+    return tuple(table)
+
+
+def frame_bits(dlc: int, worst_case: bool = True) -> int:
+    """Bits on the wire of one standard (11-bit) data frame of dlc bytes, with the 3-bit
+    interframe space: 34 + 8 dlc bits exposed to stuffing (SOF to CRC) and 13 not (CRC
+    delimiter, ACK, EOF, IFS); worst-case stuffing adds one bit per 4 after the first."""
+    stuffable = 34 + 8 * dlc
+    return stuffable + 13 + ((stuffable - 1) // 4 if worst_case else 0)
+
+
 def node_id(node: str) -> int:
     """CANopen-style node id of a DBC node (its `NodeId` attribute)."""
     for n in database().nodes:
@@ -70,6 +89,14 @@ def rate_hz(msg: Message) -> float:
 def heartbeat_name(node: str) -> str:
     """Name of a node's heartbeat frame."""
     return f"Heartbeat_{node}"
+
+
+# NMT states carried by heartbeats (CiA 301), from the heartbeat's value table
+_NMT = choices("Heartbeat_PLC", "State")
+NMT_BOOT_UP = _NMT["boot_up"]
+NMT_STOPPED = _NMT["stopped"]
+NMT_OPERATIONAL = _NMT["operational"]
+NMT_PRE_OPERATIONAL = _NMT["pre_operational"]
 
 
 def wrap_us(t_ns: int) -> int:

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from .config import PlcConfig
+from .events import Event, Kind, refused, transition
 from .faults import Fault
-from .fieldbus import message, wrap_us
+from .fieldbus import choices, message, wrap_us
 from .image import ProcessImage
 from .report import shot_report
 from .shot import Reason, Shot
@@ -24,8 +25,11 @@ from .supervision import Supervisor
 
 MS = 1_000_000
 TURN_BAND_DEG = 1.0  # the bat has turned back once its angle is this far below its peak
-VALVE_CENTRE, VALVE_EXTEND, VALVE_RETRACT = 0, 1, 2
-AT_TIME, NOW = 0, 1
+# The value tables of ValveCmd (Position, Mode); BrakeCmd's and FeedCmd's Mode tables are
+# the same (tests/test_plc_dbc.py checks it).
+_POSITION, _TIMING = choices("ValveCmd", "Position"), choices("ValveCmd", "Mode")
+VALVE_CENTRE, VALVE_EXTEND, VALVE_RETRACT = (_POSITION[p] for p in ("centre", "extend", "retract"))
+AT_TIME, NOW = _TIMING["at_time"], _TIMING["now"]
 _TARGET = message("PositionerCmd").get_signal_by_name("Target_mm")  # the positioner's travel
 
 
@@ -66,7 +70,7 @@ class ShotSequence:
         self.last_report: dict[str, Any] = {}
         self.correction_ns = 0
         self.balls_used = 0
-        self.events: list[tuple[int, str]] = []  # (time, what happened), for the log
+        self.events: list[Event] = []  # what happened, for the log
         self._entered_ns = 0
         self._host_seq: int | None = None
         self._request_id: int | None = None
@@ -100,9 +104,8 @@ class ShotSequence:
         self._outputs(image)
 
     # ------------------------------------------------------------ transitions
-    def _goto(self, state: State, why: str = "") -> None:
-        note = f": {why}" if why else ""
-        self.events.append((self.now, f"{self.state.name} -> {state.name}{note}"))
+    def _goto(self, state: State, why: str = "", fault: Fault = Fault.NONE) -> None:
+        self.events.append(transition(self.now, self.state, state, why, fault))
         self.state = state
         self._entered_ns = self.now
         self._entry_done = False
@@ -123,7 +126,7 @@ class ShotSequence:
         self.fault = fault
         if self.shot is not None:
             self.shot.reason = Reason.ABORTED
-        self._goto(State.ABORTING, fault.name)
+        self._goto(State.ABORTING, fault=fault)
 
     # ------------------------------------------------------------------- host
     def _host(self, image: ProcessImage) -> None:
@@ -150,7 +153,7 @@ class ShotSequence:
                     Mode(int(frame.signals["Mode"]))
             except ValueError as exc:  # a number the host interface does not define
                 image.reject(frame, str(exc))
-                self.events.append((self.now, f"host command refused: {exc}"))
+                self.events.append(refused(self.now, "host command", str(exc)))
                 continue
             self._command(cmd, frame.signals)
 
@@ -164,13 +167,14 @@ class ShotSequence:
             shot.pressure_bar = self.cfg.pressure_for(shot.swing_mps) if shot.swing_mps else 0.0
             shot.rpm = self.cfg.rpm_for(shot.pitch_mps) if shot.pitch_mps else 0.0
         except ValueError as exc:  # PlcConfigError: outside the calibrated tables
-            self.events.append((self.now, f"shot {sid} refused: {exc}"))
+            self.events.append(refused(self.now, f"shot {sid}", str(exc)))
             shot.reason = Reason.REQUEST_OUT_OF_RANGE
             self._report(shot, measured=False)
             return
         self.request = shot
-        self.events.append((self.now, f"shot {sid} requested: swing {shot.swing_mps:g} m/s, "
-                                      f"pitch {shot.pitch_mps:g} m/s at {shot.location_mm:g} mm"))
+        self.events.append(Event(Kind.REQUEST, self.now, {
+            "shot_id": sid, "swing_mps": shot.swing_mps, "pitch_mps": shot.pitch_mps,
+            "location_mm": shot.location_mm}))
 
     def _command(self, cmd: Command, sig: dict[str, Any]) -> None:
         if cmd is Command.ESTOP:
@@ -196,7 +200,7 @@ class ShotSequence:
     def _manual(self, state: State) -> None:
         """Jog or home: refused unless the guard is closed and the e-stop released."""
         if not self.sup.guard_closed or not self.sup.estop_ok:
-            self.events.append((self.now, f"{state.name} refused: guard or e-stop"))
+            self.events.append(refused(self.now, state.name, "guard or e-stop"))
             return
         self._goto(state, "manual")
 
@@ -206,7 +210,7 @@ class ShotSequence:
             self._manual(State.HOMING)
             return
         if self.request is None:
-            self.events.append((self.now, "start refused: no shot requested"))
+            self.events.append(refused(self.now, "start", "no shot requested"))
             return
         shot, self.request = self.request, None
         shot.mode = mode
@@ -323,7 +327,7 @@ class ShotSequence:
         release = int(round(flag_ns + delay - self.correction_ns))
         if release < self.now + lead:
             shot.reason = Reason.RELEASE_TOO_LATE
-            self.events.append((self.now, f"release at {release} ns is too late: no ball"))
+            self.events.append(Event(Kind.LATE_RELEASE, self.now, {"release_ns": release}))
             return
         shot.release_ns = release
         self._feed(release=True, lock=False, at=release)
@@ -415,7 +419,7 @@ class ShotSequence:
             if self.shot is not None:
                 self._report(self.shot, measured=True)
                 self.shot = None
-            self._goto(State.ABORTED, self.fault.name)
+            self._goto(State.ABORTED, fault=self.fault)
 
     def _in_aborted(self) -> None:
         if self._entry():
@@ -501,7 +505,9 @@ class ShotSequence:
             step = self.lim.correction_gain * err
             lim = self.lim.correction_max_ns
             self.correction_ns = int(max(-lim, min(lim, self.correction_ns + step)))
-        self.events.append((self.now, f"shot {shot.shot_id} report: {self.last_report['summary']}"))
+        self.events.append(Event(Kind.REPORT, self.now, {
+            "shot_id": shot.shot_id, "summary": self.last_report["summary"],
+            "valid": bool(self.last_report.get("valid")), "timing_error_ns": err}))
 
     def _outputs(self, image: ProcessImage) -> None:
         for name, signals in self._cmds:

@@ -11,6 +11,7 @@ from collections import deque
 from typing import Any
 
 from .config import GATE_CHANNELS, SWITCH_CHANNELS, PlcConfig
+from .events import Event, Kind, refused
 from .faults import Fault
 from .fieldbus import database, unwrap_us
 from .image import ProcessImage
@@ -285,20 +286,21 @@ class Supervisor:
         self.host_estop = False
 
     def calibrate_sensor(self, cmd: Command, span_ref: float, state: State, now_ns: int,
-                         log: list[tuple[int, str]]) -> None:
+                         log: list[Event]) -> None:
         """Zero the torque and angle, or span the torque; only at rest at home."""
         if state not in (State.IDLE, State.STOPPED) or not self.levels["home"] or not (
             self.still_for(200 * MS, now_ns)
         ) or not self._torque:
-            log.append((now_ns, f"{cmd.name.lower()} refused: the bat must be home and still"))
+            log.append(refused(now_ns, cmd.name.lower(), "the bat must be home and still"))
             return
         mean = sum(self._torque) / len(self._torque)
         if cmd is Command.ZERO:
             self.torque_offset = mean
             self.angle_offset = sum(self._angles) / len(self._angles) if self._angles else 0.0
-            log.append((now_ns, f"zero: torque {mean:.2f} N m, angle {self.angle_offset:.3f} deg"))
+            log.append(Event(Kind.ZERO, now_ns, {"torque_nm": mean,
+                                                 "angle_offset_deg": self.angle_offset}))
         elif abs(mean - self.torque_offset) > 1.0:
             self.torque_scale = span_ref / (mean - self.torque_offset)
-            log.append((now_ns, f"span: torque scale {self.torque_scale:.4f}"))
+            log.append(Event(Kind.SPAN, now_ns, {"torque_scale": self.torque_scale}))
         else:
-            log.append((now_ns, "span refused: no reference torque applied"))
+            log.append(refused(now_ns, "span", "no reference torque applied"))

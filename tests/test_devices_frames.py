@@ -12,7 +12,6 @@ import pytest
 from machine.config.devices import AnalogSpec, SwitchSpec
 from machine.config.machine import load_machine
 from machine.config.pitch import RPM
-from machine.devices.codec import frame_bits_nominal
 from machine.devices.gates import plane_times
 from machine.plant import drive_kernel as k
 from machine.plant import pitcher_kernel as pk
@@ -87,8 +86,8 @@ def ideal_shot():
 def _sample_times(msg: can.Message, spec: AnalogSpec, n: int, bitrate: int) -> np.ndarray:
     """Sample instants (ns) of a frame's n samples, from its timestamp."""
     ts = round(msg.timestamp * 1e9)
-    last = ts - round(spec.latency_s * 1e9) - round(frame_bits_nominal(len(msg.data)) * 1e9
-                                                    / bitrate)
+    frame_ns = round(fieldbus.frame_bits(len(msg.data), worst_case=False) * 1e9 / bitrate)
+    last = ts - round(spec.latency_s * 1e9) - frame_ns
     period = round(1e9 / spec.sample_hz)
     return np.array([last - (n - 1 - i) * period for i in range(n)], float)
 
@@ -206,7 +205,8 @@ def test_status_frames_and_heartbeats(ideal_shot) -> None:
     for f in frames["ValveStatus"]:
         v = valve.decode(f.data, decode_choices=False)
         # sampled one status latency and one frame time before the frame completes
-        at = round(f.timestamp * 1e9) - 100_000 - frame_bits_nominal(valve.length) * 1000
+        frame_ns = fieldbus.frame_bits(valve.length, worst_case=False) * 1000  # at 1 Mbit/s
+        at = round(f.timestamp * 1e9) - 100_000 - frame_ns
         assert v["Spool"] == pytest.approx(np.interp(at, t, d[:, k.C_SPOOL]), abs=0.005 + 1e-9)
     nodes = {n.name for n in DB.nodes} - {"PLC", "HOST"}  # the machine's own field nodes
     for node in nodes:

@@ -12,6 +12,8 @@ from machine.config.machine import load_machine
 from machine.rig.busload import BusLoadError, bus_load, check_bus_load, frame_bits
 from machine.rig.rig import Rig
 from plc import fieldbus
+from plc.faults import DESCRIPTIONS, Fault
+from plc.states import Command, Mode, State
 from solver.bat import load_bat
 
 DB = fieldbus.database()
@@ -72,6 +74,37 @@ def test_signals_have_units_ranges_and_fit_their_bits() -> None:
         stamps = [s for s in m.signals if s.name.endswith("_us")]
         for s in stamps:  # 32-bit microsecond timestamps (wrap after 71.6 min)
             assert s.length == 32 and s.scale == 1 and s.unit == "us"
+
+
+@pytest.mark.parametrize(("enum", "frame", "signal"), [
+    (Fault, "PlcStatus", "Fault"), (State, "PlcStatus", "State"),
+    (Mode, "HostCommand", "Mode"), (Command, "HostCommand", "Command"),
+])
+def test_plc_enums_are_the_dbc_value_tables(enum, frame, signal) -> None:
+    # The enums stay written out in Python (code names Fault.ESTOP, type checkers see the
+    # members) and the DBC is the contract the host reads: this keeps the two one table,
+    # name for name and number for number, and fails on a code added to either alone.
+    assert fieldbus.choices(frame, signal) == {m.name.lower(): int(m) for m in enum}
+
+
+def test_every_fault_has_a_description() -> None:
+    assert set(DESCRIPTIONS) == set(Fault) and all(DESCRIPTIONS.values())
+
+
+def test_value_tables_shared_by_frames_agree() -> None:
+    # sequence.py and the devices read the timing mode from ValveCmd's table and use it
+    # for BrakeCmd and FeedCmd; the status echoes the command's positions.
+    timing = fieldbus.choices("ValveCmd", "Mode")
+    assert fieldbus.choices("BrakeCmd", "Mode") == timing == fieldbus.choices("FeedCmd", "Mode")
+    assert fieldbus.choices("ValveStatus", "Commanded") == fieldbus.choices("ValveCmd", "Position")
+    beats = {fieldbus.heartbeat_name(n.name) for n in DB.nodes}
+    nmt = {m.name: fieldbus.choices(m.name, "State") for m in DB.messages if m.name in beats}
+    assert len(set(map(tuple, (t.items() for t in nmt.values())))) == 1, nmt
+
+
+def test_a_signal_without_a_value_table_is_named() -> None:
+    with pytest.raises(KeyError, match="ValveCmd.Seq has no value table"):
+        fieldbus.choices("ValveCmd", "Seq")
 
 
 def test_time_stamps_wrap_and_unwrap() -> None:

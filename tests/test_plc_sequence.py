@@ -8,6 +8,7 @@ from dataclasses import replace
 import can
 import pytest
 
+from plc.events import Kind
 from plc.faults import Fault
 from plc.fieldbus import database
 from plc.runtime import ScanRuntime
@@ -167,7 +168,8 @@ def test_faults_leave_safe_outputs(rig, script, fault) -> None:
     field, seq, _ = run(rig, script, 2500)
     assert_safe(field, seq, fault)
     # Safe until reset: no valve extend or feed release after the abort.
-    t_abort = next(t for t, what in seq.events if "ABORTING" in what)
+    t_abort = next(e.t_ns for e in seq.events
+                   if e.kind is Kind.STATE and e.fields["dst"] is State.ABORTING)
     late = [c for c in field.commands if c[0] > t_abort
             and ((c[1] == "ValveCmd" and c[2]["Position"] == 1)
                  or (c[1] == "FeedCmd" and c[2]["Release"] == 1))]
@@ -241,8 +243,9 @@ def test_manual_modes_and_their_interlocks(rig) -> None:
     actions = [(400, "call", zero), (500, "call", span), (600, "call", jog(1)),
                (700, "call", jog(0))]
     field, seq, _ = run(rig, Script(), 800, shots=0, actions=actions)
-    texts = [e for _, e in seq.events]
-    assert any(t.startswith("zero: torque 5.00") for t in texts), texts
+    texts = [e.text for e in seq.events]
+    zero = next(e for e in seq.events if e.kind is Kind.ZERO)
+    assert zero.text.startswith("zero: torque 5.00"), texts
     assert "span refused: no reference torque applied" in texts
     assert any("IDLE -> JOG" in t for t in texts) and any("JOG -> IDLE" in t for t in texts)
     valves = [c[2]["Position"] for c in field.commands if c[1] == "ValveCmd" and c[0] > 600 * MS]
@@ -251,7 +254,7 @@ def test_manual_modes_and_their_interlocks(rig) -> None:
 
     guard_open = replace(Script(), guard_open_at_ms=300.0)  # open while IDLE: no fault
     field, seq, _ = run(rig, guard_open, 800, shots=0, actions=[(600, "call", jog(1))])
-    assert any("JOG refused" in e for _, e in seq.events)
+    assert any(e.kind is Kind.REFUSED and e.fields["what"] == "JOG" for e in seq.events)
 
 
 class BadOutput(ShotSequence):

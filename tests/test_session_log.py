@@ -217,4 +217,4 @@ def test_an_interrupted_log_holds_the_last_steps_events(tmp_path: Path) -> None:
     # logged: that step's events still reach the log when the session closes.
     path, s = _interrupted_session(tmp_path, lambda s, n: len(s.program.events) > 0)
     logged = [b["message"] for _, _, b in iter_messages(path, [lt.PLC_LOG]) if b["name"] == "plc"]
-    assert logged and logged == [text for _, text in s.program.events]
+    assert logged and logged == [e.text for e in s.program.events]

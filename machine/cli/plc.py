@@ -99,8 +99,8 @@ def plc_command(interface: str, channel: str, bitrate: int | None, config_path: 
                                  # config, bus, codecs, rehearsal: the set-up before the epoch
                                  "setup_ms": (stats.ready_ns - began) * 1e-6,
                                  "rehearsal": rehearsal,
-                                 "events": [f"{t * 1e-9:.6f} s {text}"
-                                            for t, text in program.events[-12:]]}
+                                 "events": [f"{e.t_ns * 1e-9:.6f} s {e.text}"
+                                            for e in program.events[-12:]]}
     if as_json:
         click.echo(json.dumps(summary, indent=2, allow_nan=False, default=str))
         return

@@ -7,11 +7,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from plc.config import SWITCH_CHANNELS
+from plc.config import GATE_CHANNELS, SWITCH_CHANNELS
 
 from .fields import ModelError, Section
 
-GATE_CHANNELS = ("in_a", "in_b", "out_a", "out_b")
 ANALOG_KINDS = ("torque_cell", "potentiometer", "pressure", "tachometer")
 
 

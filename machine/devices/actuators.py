@@ -21,7 +21,8 @@ from ..plant import drive_kernel as k
 from ..plant.plant import Plant, PlantChunk
 from .base import INSPECT_LAST, Device, act_time_ns
 
-POSITIONS = ("centre", "extend", "retract")
+POSITIONS = fieldbus.names("ValveCmd", "Position")  # by raw value: centre, extend, retract
+_COMMANDED = fieldbus.choices("ValveStatus", "Commanded")
 STATUS_LATENCY_NS = 100_000
 
 
@@ -75,7 +76,7 @@ class ValveNode(Device):
     def _status(self, t_ns: int, spool: float) -> None:
         self.send(t_ns, "ValveStatus", {
             "Spool": round(spool, 2),
-            "Commanded": POSITIONS.index(self.commanded),
+            "Commanded": _COMMANDED[self.commanded],
             "BrakePending": int(any(p[4] == "brake" for p in self._pending)),
             "Late": int(self.late),
             "LastSeq": self.last_seq,

@@ -156,9 +156,12 @@ def _ranges(name: str) -> list[tuple[str, float, float, float]]:
     return _RANGES[name]
 
 
+_NOW = fieldbus.choices("ValveCmd", "Mode")["now"]  # FeedCmd's and BrakeCmd's tables match
+
+
 def act_time_ns(stamp_us: int, mode: int, now_ns: int) -> tuple[int, bool]:
     """When a scheduled command acts (ns) and whether it came late (its time already past)."""
-    if mode == 1:  # "now"
+    if mode == _NOW:
         return now_ns, False
     t = fieldbus.unwrap_us(stamp_us, now_ns)
     return (now_ns, True) if t < now_ns else (t, False)

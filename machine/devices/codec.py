@@ -5,6 +5,7 @@ from __future__ import annotations
 import can
 from cantools.database.can import Message
 
+from plc.fieldbus import frame_bits
 from plc.packing import layout
 
 
@@ -32,11 +33,6 @@ def saturate(msg: Message, signal: str, value: float) -> tuple[float, bool]:
     return clamp(*limits(msg, signal), value)
 
 
-def frame_bits_nominal(dlc: int) -> int:
-    """Bits of a standard (11-bit) data frame without stuffing, including 3 bits of IFS."""
-    return 47 + 8 * dlc
-
-
 class Codec:
     """Encodes the frames of one DBC message into can.Message objects."""
 
@@ -45,7 +41,7 @@ class Codec:
         self.msg = self.layout.definition
         self._id, self._dlc = self.layout.frame_id, self.layout.length
         self.name = name
-        self.bit_time_ns = round(frame_bits_nominal(self.msg.length) * 1e9 / bitrate)
+        self.bit_time_ns = round(frame_bits(self.msg.length, worst_case=False) * 1e9 / bitrate)
         sig = self.msg.signals
         self._seq_mod = (
             int(self.msg.get_signal_by_name("Seq").maximum) + 1

@@ -18,6 +18,7 @@ from typing import Any
 
 from cantools.database.can import Message
 
+from plc.events import Level
 from solver.errors import BatrigError
 
 LOG_FORMAT = "batrig-log/1"  # MCAP header library string: fixed, so logs are reproducible
@@ -49,8 +50,9 @@ INTERRUPTED_METADATA = "interrupted"  # present only when the session did not en
 RECOVERED_METADATA = "recovered"  # written last by `batrig log recover`: source, messages kept
 UNITS_KEY = "units"  # channel metadata: JSON object, field name -> unit
 
-# foxglove.Log levels
-DEBUG, INFO, WARNING, ERROR, FATAL = 1, 2, 3, 4, 5
+# foxglove.Log levels, by name (plc.events.Level numbers them as foxglove.Log does)
+DEBUG, INFO, WARNING, ERROR, FATAL = (Level.DEBUG, Level.INFO, Level.WARNING, Level.ERROR,
+                                      Level.FATAL)
 
 JSON_SCHEMA_ENCODING = "jsonschema"
 JSON_ENCODING = "json"
@@ -87,8 +89,7 @@ def _obj(title: str, description: str, properties: dict[str, Any],
     return schema
 
 
-_LEVELS = [("UNKNOWN", 0), ("DEBUG", 1), ("INFO", 2), ("WARNING", 3), ("ERROR", 4),
-           ("FATAL", 5)]
+_LEVELS = [(level.name, int(level)) for level in Level]
 
 LOG_JSONSCHEMA: dict[str, Any] = _obj(LOG_SCHEMA, "A log message", {
     "level": {"title": "foxglove.LogLevel", "description": "Log level",

@@ -227,11 +227,11 @@ class SessionLog:
         self.last_t_ns = max(self.last_t_ns, t_ns)
 
     def plc_event(self, t_ns: int, text: str, level: int = lt.INFO, name: str = "plc") -> None:
-        """A line of the PLC's log as `foxglove.Log` (level 1 DEBUG .. 5 FATAL)."""
+        """A line of the PLC's log as `foxglove.Log` (a plc.events.Level, DEBUG .. FATAL)."""
         if level not in range(6):
             raise ValueError(f"log level {level!r} is not allowed: use 0..5")
         self._json(lt.PLC_LOG, lt.LOG_JSONSCHEMA, t_ns,
-                   {"level": level, "message": text, "name": name, "file": "", "line": 0})
+                   {"level": int(level), "message": text, "name": name, "file": "", "line": 0})
 
     def plc_state(self, t_ns: int, state: str, fault: str) -> None:
         """A change of the PLC's sequence state or fault."""

@@ -1,6 +1,7 @@
 """CAN bus load from the DBC and each frame's rate, checked against the configured limit.
 
-A classic CAN data frame with an 11-bit identifier and s data bytes has 34 + 8 s bits
+Each frame's bits on the wire are `plc.fieldbus.frame_bits` of its DBC length. A
+classic CAN data frame with an 11-bit identifier and s data bytes has 34 + 8 s bits
 exposed to bit stuffing and 13 that are not (CRC delimiter, ACK, EOF, 3 bits of
 interframe space). Stuffing inserts at most one bit per 4 after the first, so the worst
 case is 47 + 8 s + floor((34 + 8 s - 1) / 4) bits (Davis, Burns, Bril & Lukkien 2007,
@@ -13,17 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from plc import fieldbus
+from plc.fieldbus import frame_bits
 from solver.errors import BatrigError
 
 
 class BusLoadError(BatrigError, ValueError):
     """The configured frames do not fit the bus at the configured bitrate and limit."""
-
-
-def frame_bits(dlc: int, worst_case: bool = True) -> int:
-    """Bits on the wire of one standard data frame of dlc bytes, interframe space included."""
-    stuffable = 34 + 8 * dlc
-    return stuffable + 13 + ((stuffable - 1) // 4 if worst_case else 0)
 
 
 @dataclass(frozen=True)

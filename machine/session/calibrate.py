@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plc.config import PitchPoint, PlcConfig, Sensing, SwingPoint, Timing
+from plc.config import SWITCH_CHANNELS, PitchPoint, PlcConfig, Sensing, SwingPoint, Timing
 from solver.bat import Bat
 from solver.batmodal import swing_omega
 from solver.errors import ModelError
@@ -182,8 +182,7 @@ def plc_config(cal: Calibration, machine: MachineConfig, bat: Bat) -> PlcConfig:
         d.channel: math.degrees(d.start_rad)
         for d in machine.devices if isinstance(d, SwitchSpec)
     }
-    missing = [c for c in ("home", "progress", "impact_zone", "brake_zone", "overtravel")
-               if c not in switch_deg]
+    missing = [c for c in SWITCH_CHANNELS if c not in switch_deg]
     if missing:
         raise ModelError(f"the machine has no proximity switch for {', '.join(missing)}")
     return PlcConfig(

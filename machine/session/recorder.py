@@ -16,6 +16,7 @@ from typing import Any
 import can
 
 from plc.config import dumps as plc_dumps
+from plc.events import Kind, Level
 from plc.fieldbus import database
 from plc.packing import layout
 from solver.catalogue import resolve
@@ -83,19 +84,17 @@ class SessionRecorder:
         while self._notes < len(s.faults.notes):
             t_ev, text = s.faults.notes[self._notes]
             self._notes += 1
-            self.log.plc_event(t_ev, text, 3, name="fault")
+            self.log.plc_event(t_ev, text, Level.WARNING, name="fault")
         while self._operator < len(s.notes):
             t_ev, text = s.notes[self._operator]
             self._operator += 1
-            self.log.plc_event(t_ev, text, 2, name="operator")
+            self.log.plc_event(t_ev, text, Level.INFO, name="operator")
         while self._events < len(s.program.events):
-            t_ev, text = s.program.events[self._events]
+            event = s.program.events[self._events]
             self._events += 1
-            level = 4 if "ABORTING" in text or "refused" in text else 2
-            self.log.plc_event(t_ev, text, level)
-            if "->" in text:
-                state = text.split("->", 1)[1].split(":")[0].strip()
-                self.log.plc_state(t_ev, state, s.program.fault.name)
+            self.log.plc_event(event.t_ns, event.text, event.level)
+            if event.kind is Kind.STATE:
+                self.log.plc_state(event.t_ns, event.fields["dst"].name, s.program.fault.name)
 
     def shot(self, session: Any, outcome: Any) -> None:
         """Log one finished shot (request, report, solver) and flush its chunk."""

@@ -21,6 +21,7 @@ from typing import Any
 
 import can
 
+from plc.events import Level
 from solver.errors import BatrigError
 
 HORIZON_NS = 200_000_000  # frames reach the machine up to a few ms late: order within this
@@ -160,7 +161,8 @@ class _Writer:
                     self._impact(*impact)
             elif item[0] == "note":
                 t, text, name = item[1]
-                self.log.plc_event(t, text, 3 if name == "fault" else 2, name=name)
+                self.log.plc_event(t, text, Level.WARNING if name == "fault" else Level.INFO,
+                                   name=name)
             else:
                 t, fid, ext, data, sender = item
                 self._n += 1
@@ -190,7 +192,7 @@ class _Writer:
                 text = f"{before[0].name} -> {host.state.name}"
                 if host.fault:
                     text += f": {fault_name(host.fault)} ({fault_text(host.fault)})"
-                self.log.plc_event(t, text, 4 if host.fault else 2)
+                self.log.plc_event(t, text, Level.ERROR if host.fault else Level.INFO)
                 self.log.plc_state(t, host.state.name, fault_name(host.fault))
             shot = self._shot
             if shot and shot not in self._reported and (rep := host.report(shot)) is not None:

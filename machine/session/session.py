@@ -20,6 +20,7 @@ from typing import Any
 import can
 
 from plc.config import PlcConfig
+from plc.events import Kind
 from plc.fieldbus import database
 from plc.runtime import ScanRuntime
 from plc.sequence import Limits, ShotSequence
@@ -283,7 +284,7 @@ class Session:
         if self.program.state is State.ABORTED:
             aborted = f"aborted: {self.program.fault.name}"
             self.run_until(lambda: self.host.report(shot_id) is not None, 50_000_000)
-        states = [e for _, e in self.program.events[n_events:] if "->" in e]
+        states = [e.text for e in self.program.events[n_events:] if e.kind is Kind.STATE]
         hit = self.hits[0] if self.hits else None
         return ShotOutcome(shot_id, plan, self.host.report(shot_id), hit, start, self.t_ns,
                            aborted, states)
