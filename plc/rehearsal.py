@@ -22,6 +22,7 @@ from .config import GATE_CHANNELS, SWITCH_CHANNELS, PlcConfig
 from .fieldbus import NMT_OPERATIONAL, database, heartbeat_name, unwrap_us, wrap_us
 from .packing import FrameLayout
 from .runtime import MS_NS, ScanRuntime
+from .sequence import AT_TIME as _AT_TIME
 from .sequence import ShotSequence
 from .states import Command, Mode, State
 
@@ -105,7 +106,7 @@ class _Field:
                                         "Seq": 0, "CrossTime_us": wrap_us(int(cross))})
 
     def handle(self, lay: FrameLayout, sig: dict[str, Any], t: int) -> None:
-        scheduled = "ActTime_us" in sig and sig["Mode"] == 0  # AT_TIME, not NOW
+        scheduled = "ActTime_us" in sig and sig["Mode"] == _AT_TIME
         act = max(t, unwrap_us(int(sig["ActTime_us"]), t)) if scheduled else t
         name = lay.name
         if name == "RegulatorCmd":

@@ -13,6 +13,7 @@ from machine.rig.busload import BusLoadError, bus_load, check_bus_load, frame_bi
 from machine.rig.rig import Rig
 from plc import fieldbus
 from plc.faults import DESCRIPTIONS, Fault
+from plc.shot import Reason
 from plc.states import Command, Mode, State
 from solver.bat import load_bat
 
@@ -85,6 +86,12 @@ def test_plc_enums_are_the_dbc_value_tables(enum, frame, signal) -> None:
     # members) and the DBC is the contract the host reads: this keeps the two one table,
     # name for name and number for number, and fails on a code added to either alone.
     assert fieldbus.choices(frame, signal) == {m.name.lower(): int(m) for m in enum}
+
+
+def test_shot_reasons_are_the_dbc_value_table() -> None:
+    codes = {k.lower(): v for k, v in vars(Reason).items() if k.isupper() and k != "NAMES"}
+    assert fieldbus.choices("ShotResult", "Reason") == codes
+    assert set(Reason.NAMES) == set(codes.values())  # each code has its words
 
 
 def test_every_fault_has_a_description() -> None:

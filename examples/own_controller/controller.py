@@ -40,14 +40,25 @@ RETURN_BAR = 0.3  # low pressure for the way home
 VENT_NS = 300 * MS  # valve centred this long before the return
 TIMEOUT_NS = {"prepare": 15_000 * MS, "fire": 800 * MS, "swing": 500 * MS,
               "brake": 1_000 * MS, "return": 8_000 * MS}
-CENTRE, EXTEND, RETRACT = 0, 1, 2  # ValveCmd.Position
-AT_TIME, NOW = 0, 1  # the Mode of timed commands
 WRAP_US = 1 << 32  # frames carry session microseconds modulo 2^32
 
 
 def dbc_path() -> Path:
     """The machine's fieldbus contract, from the installed batrig package."""
     return Path(str(files("plc").joinpath("batrig.dbc")))
+
+
+def value_table(db: cantools.database.can.Database, frame: str, signal: str) -> dict[str, int]:
+    """A signal's VAL_ table in the DBC: name -> raw value."""
+    table = db.get_message_by_name(frame).get_signal_by_name(signal).choices
+    return {str(name): int(value) for value, name in table.items()}
+
+
+# The numbers the commands carry, from the contract rather than copied from it
+_DB = cantools.database.load_file(str(dbc_path()))
+_POSITION, _TIMING = value_table(_DB, "ValveCmd", "Position"), value_table(_DB, "ValveCmd", "Mode")
+CENTRE, EXTEND, RETRACT = _POSITION["centre"], _POSITION["extend"], _POSITION["retract"]
+AT_TIME, NOW = _TIMING["at_time"], _TIMING["now"]  # the Mode of timed commands
 
 
 class Phase(enum.Enum):
@@ -116,10 +127,9 @@ class OneShotController:
 
     def __init__(self, bus: can.BusABC, plan: ShotPlan) -> None:
         self.bus, self.plan = bus, plan
-        self.db = cantools.database.load_file(str(dbc_path()))
-        channel = self.db.get_message_by_name("SwitchEdge").get_signal_by_name("Channel")
-        self.switch_names = {int(k): str(v) for k, v in channel.choices.items()}
-        self.switch_bit = {v: k for k, v in self.switch_names.items()}
+        self.db = _DB
+        self.switch_bit = value_table(self.db, "SwitchEdge", "Channel")
+        self.switch_names = {v: k for k, v in self.switch_bit.items()}
         self.switch_word = 0  # SwitchStates.States: bit n is channel n's level
         self.phase = Phase.PREPARE
         self.why = ""  # what failed, for the test's message
