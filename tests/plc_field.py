@@ -24,7 +24,9 @@ from plc.config import (
     SwingPoint,
     Timing,
 )
-from plc.fieldbus import database, heartbeat_name, unwrap_us, wrap_us
+from plc.fieldbus import NMT_OPERATIONAL, choices, database, heartbeat_name, unwrap_us, wrap_us
+
+EXTEND, RETRACT = (choices("ValveCmd", "Position")[p] for p in ("extend", "retract"))
 
 MS = 1_000_000
 DB = database()
@@ -137,7 +139,7 @@ class FakeField:
             for node in FIELD_NODES:
                 if node == s.silent_node and t >= s.silent_at_ms * MS:
                     continue
-                self._at(t, heartbeat_name(node), {"State": 5})
+                self._at(t, heartbeat_name(node), {"State": NMT_OPERATIONAL})
             estop_ok = s.estop_at_ms is None or t < s.estop_at_ms * MS
             guard = s.guard_open_at_ms is None or t < s.guard_open_at_ms * MS
             self._at(t, "SafetyState", {"GuardClosed": int(guard), "EStopOk": int(estop_ok),
@@ -200,9 +202,9 @@ class FakeField:
                 self.released.append(act)
                 self._ball(act)
                 self._feed_status(act + 100_000)  # the feed reports its release at once
-        elif spec.name == "ValveCmd" and sig["Position"] == 1 and self.levels["home"]:
+        elif spec.name == "ValveCmd" and sig["Position"] == EXTEND and self.levels["home"]:
             self._swing(max(act, t))
-        elif spec.name == "ValveCmd" and sig["Position"] == 2 and self.brake_ns is not None:
+        elif spec.name == "ValveCmd" and sig["Position"] == RETRACT and self.brake_ns is not None:
             home = t + self.script.home_after_retract_ms * MS
             self._edge(home, "home", 1)
             self._motion.append((int(home), 0.0))

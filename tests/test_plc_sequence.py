@@ -12,7 +12,7 @@ from plc.events import Kind
 from plc.faults import Fault
 from plc.fieldbus import database
 from plc.runtime import ScanRuntime
-from plc.sequence import ShotSequence
+from plc.sequence import VALVE_CENTRE, VALVE_EXTEND, ShotSequence
 from plc.states import State
 
 from .plc_field import MS, FakeField, Script, ideal_contact_error_ns, plc_config
@@ -136,7 +136,7 @@ def test_timing_correction_reduces_error(rig) -> None:
     assert abs(errors[2]) < abs(errors[1]) < abs(errors[0])
 
 
-SAFE_VALVE = 0  # centre: both chambers to exhaust
+SAFE_VALVE = VALVE_CENTRE  # both chambers to exhaust
 
 
 def assert_safe(field: FakeField, seq: ShotSequence, fault: Fault) -> None:
@@ -171,7 +171,7 @@ def test_faults_leave_safe_outputs(rig, script, fault) -> None:
     t_abort = next(e.t_ns for e in seq.events
                    if e.kind is Kind.STATE and e.fields["dst"] is State.ABORTING)
     late = [c for c in field.commands if c[0] > t_abort
-            and ((c[1] == "ValveCmd" and c[2]["Position"] == 1)
+            and ((c[1] == "ValveCmd" and c[2]["Position"] == VALVE_EXTEND)
                  or (c[1] == "FeedCmd" and c[2]["Release"] == 1))]
     assert late == []
 
@@ -202,7 +202,7 @@ def test_estop_is_latched_and_reset_does_not_restart(rig) -> None:
         field.step(t_ms * MS)
         rt.scan(t_ms * MS)
     assert seq.state is State.IDLE and seq.fault is Fault.NONE
-    extends = [c for c in field.commands if c[1] == "ValveCmd" and c[2]["Position"] == 1
+    extends = [c for c in field.commands if c[1] == "ValveCmd" and c[2]["Position"] == VALVE_EXTEND
                and c[0] > 150 * MS]
     assert extends == []
 
