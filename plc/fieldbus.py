@@ -9,8 +9,10 @@ which the bus-load budget uses for frames no configured device overrides.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import cache
 from pathlib import Path
+from types import MappingProxyType
 
 import cantools
 from cantools.database.can import Database, Message
@@ -48,12 +50,13 @@ def message(name: str) -> Message:
 
 
 @cache
-def choices(message_name: str, signal: str) -> dict[str, int]:
-    """A signal's value table (its DBC VAL_ line): name -> raw value, in value order."""
+def choices(message_name: str, signal: str) -> Mapping[str, int]:
+    """A signal's value table (its DBC VAL_ line): name -> raw value, in value order
+    (read-only: one copy is shared by every caller)."""
     table = message(message_name).get_signal_by_name(signal).choices
     if not table:
         raise KeyError(f"{message_name}.{signal} has no value table in the DBC")
-    return {str(name): int(value) for value, name in sorted(table.items())}
+    return MappingProxyType({str(name): int(value) for value, name in sorted(table.items())})
 
 
 def names(message_name: str, signal: str) -> tuple[str, ...]:

@@ -9,6 +9,8 @@ from machine.config.machine import load_machine
 from machine.rig.faults import parse_fault
 from machine.session.calibrate import calibrate, plc_config
 from machine.session.session import Session, ShotPlan
+from plc.events import Kind
+from plc.faults import DESCRIPTIONS
 from plc.sequence import Limits
 from plc.states import State
 from solver.ball import load_ball
@@ -44,6 +46,11 @@ def test_fault_is_named_and_survived(spec, fault) -> None:
                  limits=limits) as s:
         first = s.shot(1, ShotPlan(700.0, 22.0, 27.0))
         assert first.aborted == f"aborted: {fault}", (first.aborted, s.program.events[-4:])
+        # The abort is a record that names its fault; its /plc/log line says what it means.
+        abort = next(e for e in s.program.events
+                     if e.kind is Kind.STATE and e.fields["dst"] is State.ABORTING)
+        assert abort.fields["fault"].name == fault
+        assert DESCRIPTIONS[abort.fields["fault"]] in abort.text
         # Safe outputs at the abort: valve centred, feed locked, wheels off, no pressure.
         sp = s.program._setpoints
         assert s.program.state is State.ABORTED
