@@ -8,10 +8,11 @@ from dataclasses import replace
 import can
 import pytest
 
+from plc.events import Kind
 from plc.faults import Fault
 from plc.fieldbus import database
 from plc.runtime import ScanRuntime
-from plc.sequence import ShotSequence
+from plc.sequence import VALVE_CENTRE, VALVE_EXTEND, ShotSequence
 from plc.states import State
 
 from .plc_field import MS, FakeField, Script, ideal_contact_error_ns, plc_config
@@ -135,7 +136,7 @@ def test_timing_correction_reduces_error(rig) -> None:
     assert abs(errors[2]) < abs(errors[1]) < abs(errors[0])
 
 
-SAFE_VALVE = 0  # centre: both chambers to exhaust
+SAFE_VALVE = VALVE_CENTRE  # both chambers to exhaust
 
 
 def assert_safe(field: FakeField, seq: ShotSequence, fault: Fault) -> None:
@@ -167,9 +168,10 @@ def test_faults_leave_safe_outputs(rig, script, fault) -> None:
     field, seq, _ = run(rig, script, 2500)
     assert_safe(field, seq, fault)
     # Safe until reset: no valve extend or feed release after the abort.
-    t_abort = next(t for t, what in seq.events if "ABORTING" in what)
+    t_abort = next(e.t_ns for e in seq.events
+                   if e.kind is Kind.STATE and e.fields["dst"] is State.ABORTING)
     late = [c for c in field.commands if c[0] > t_abort
-            and ((c[1] == "ValveCmd" and c[2]["Position"] == 1)
+            and ((c[1] == "ValveCmd" and c[2]["Position"] == VALVE_EXTEND)
                  or (c[1] == "FeedCmd" and c[2]["Release"] == 1))]
     assert late == []
 
@@ -200,7 +202,7 @@ def test_estop_is_latched_and_reset_does_not_restart(rig) -> None:
         field.step(t_ms * MS)
         rt.scan(t_ms * MS)
     assert seq.state is State.IDLE and seq.fault is Fault.NONE
-    extends = [c for c in field.commands if c[1] == "ValveCmd" and c[2]["Position"] == 1
+    extends = [c for c in field.commands if c[1] == "ValveCmd" and c[2]["Position"] == VALVE_EXTEND
                and c[0] > 150 * MS]
     assert extends == []
 
@@ -241,8 +243,9 @@ def test_manual_modes_and_their_interlocks(rig) -> None:
     actions = [(400, "call", zero), (500, "call", span), (600, "call", jog(1)),
                (700, "call", jog(0))]
     field, seq, _ = run(rig, Script(), 800, shots=0, actions=actions)
-    texts = [e for _, e in seq.events]
-    assert any(t.startswith("zero: torque 5.00") for t in texts), texts
+    texts = [e.text for e in seq.events]
+    zero = next(e for e in seq.events if e.kind is Kind.ZERO)
+    assert zero.text.startswith("zero: torque 5.00"), texts
     assert "span refused: no reference torque applied" in texts
     assert any("IDLE -> JOG" in t for t in texts) and any("JOG -> IDLE" in t for t in texts)
     valves = [c[2]["Position"] for c in field.commands if c[1] == "ValveCmd" and c[0] > 600 * MS]
@@ -251,7 +254,7 @@ def test_manual_modes_and_their_interlocks(rig) -> None:
 
     guard_open = replace(Script(), guard_open_at_ms=300.0)  # open while IDLE: no fault
     field, seq, _ = run(rig, guard_open, 800, shots=0, actions=[(600, "call", jog(1))])
-    assert any("JOG refused" in e for _, e in seq.events)
+    assert any(e.kind is Kind.REFUSED and e.fields["what"] == "JOG" for e in seq.events)
 
 
 class BadOutput(ShotSequence):
