@@ -22,7 +22,6 @@ from pathlib import Path
 
 import can
 
-from machine.log import writer as mcaplog
 from machine.log.writer import SessionLog
 from plc.fieldbus import database, rate_hz
 
@@ -50,9 +49,9 @@ def bus_frames(seconds: int, seed: int = 1) -> list[tuple[int, can.Message, str]
     return out
 
 
-def run_mcap(frames: list[tuple[int, can.Message, str]], path: Path) -> float:
+def run_mcap(frames: list[tuple[int, can.Message, str]], path: Path, fast: bool = True) -> float:
     t0 = time.perf_counter()
-    with SessionLog(path, {"bench": "log"}, {}, overwrite=True) as log:
+    with SessionLog(path, {"bench": "log"}, {}, overwrite=True, fast=fast) as log:
         next_flush = NS_PER_S
         for t_ns, msg, sender in frames:
             if t_ns >= next_flush:
@@ -86,11 +85,7 @@ def main() -> None:
         results = [("MCAP, batrig (raw + decoded)", median_time(lambda: run_mcap(frames,
                                                                                  mcap_path)),
                     mcap_path)]
-        mcaplog._FAST = False
-        try:
-            slow = median_time(lambda: run_mcap(frames, mcap_path))
-        finally:
-            mcaplog._FAST = True
+        slow = median_time(lambda: run_mcap(frames, mcap_path, fast=False))
         results.append(("MCAP, Writer.add_message", slow, mcap_path))
         results.append(("BLF, can.BLFWriter (raw)", median_time(lambda: run_blf(frames,
                                                                                blf_path)),

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .atomicfile import open_replacing
 from .errors import PlcConfigError
 
 FORMAT = "batrig-plc-config"
@@ -416,14 +416,7 @@ def dumps(cfg: PlcConfig) -> str:
 def write_config(cfg: PlcConfig, path: str | Path) -> None:
     """Write the configuration atomically (a crash leaves the old file or none, never half)."""
     path = Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as exc:
-        raise PlcConfigError(f"{path}: cannot write ({exc.strerror})") from exc
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(dumps(cfg))
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise PlcConfigError(f"{path}: cannot write ({exc.strerror})") from exc
+    # a side file of this process's own: two calibrations may write one file at once
+    part = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open_replacing(path, "w", part=part, error=PlcConfigError) as fh:
+        fh.write(dumps(cfg))

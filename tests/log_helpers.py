@@ -63,9 +63,10 @@ def frames(n: int, seed: int = 1, t0_ns: int = 0) -> list[Frame]:
 
 
 def write_session(path: Path, shots: int = 3, frames_per_shot: int = 400, seed: int = 1,
-                  log: SessionLog | None = None, close: bool = True) -> SessionLog:
+                  log: SessionLog | None = None, close: bool = True,
+                  fast: bool = True) -> SessionLog:
     """A session log of `shots` shots: frames, bat state, PLC states, request, report."""
-    log = log or SessionLog(path, METADATA, ATTACHMENTS)
+    log = log or SessionLog(path, METADATA, ATTACHMENTS, fast=fast)
     for shot in range(shots):
         write_shot(log, shot, frames_per_shot, seed)
     if close:

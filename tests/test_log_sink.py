@@ -1,13 +1,17 @@
-"""MessageSink.add_many writes what add() one by one writes, across chunk boundaries too."""
+"""MessageSink: add_many writes what add() one by one writes (across chunk boundaries too);
+the hot path is taken with the pinned mcap, and a fallback to add_message is never silent."""
 
 from __future__ import annotations
 
 import io
+import warnings
+from pathlib import Path
 
 import pytest
 from mcap.writer import CompressionType, IndexType, Writer
 
 from machine.log.sink import MessageSink
+from machine.log.writer import SessionLog
 
 
 def _write(batched: bool, fast: bool) -> bytes:
@@ -35,3 +39,28 @@ def _write(batched: bool, fast: bool) -> bytes:
 @pytest.mark.parametrize("fast", [True, False])
 def test_add_many_is_add_one_by_one(fast: bool) -> None:
     assert _write(True, fast) == _write(False, fast) == _write(False, False)
+
+
+def test_session_log_takes_the_hot_path_with_the_pinned_mcap(tmp_path: Path) -> None:
+    # pyproject pins mcap >=1.1,<2 for the Writer internals the sink reads; a release that
+    # moves them must fail here rather than make every session ~4x slower unnoticed.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        log = SessionLog(tmp_path / "s.mcap", {}, {})
+    try:
+        assert log.fast
+    finally:
+        log.discard()
+
+
+def test_sink_says_when_it_falls_back_to_add_message() -> None:
+    writer = Writer(io.BytesIO(), use_chunking=False)  # no open chunk for the hot path
+    with pytest.warns(RuntimeWarning, match="add_message"):
+        sink = MessageSink(writer, fast=True)
+    assert not sink.fast
+
+
+def test_asking_for_the_public_path_is_not_a_fallback() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert not MessageSink(Writer(io.BytesIO()), fast=False).fast

@@ -202,8 +202,7 @@ def test_fast_path_writes_what_writer_add_message_writes(tmp_path: Path,
     fast, public = tmp_path / "fast.mcap", tmp_path / "public.mcap"
     monkeypatch.setattr(mcaplog, "CHUNK_SIZE", 20_000)  # several chunks split by size too
     write_session(fast, 2, 600)
-    monkeypatch.setattr(mcaplog, "_FAST", False)
-    write_session(public, 2, 600)
+    write_session(public, 2, 600, fast=False)
     assert _sha(fast) == _sha(public)
     assert_consistent(fast)
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import click
 
+from plc.atomicfile import open_replacing
 from solver.ball import load_ball
 from solver.bat import load_bat
 from solver.batimpact import BatImpact, bat_impact
@@ -40,15 +41,13 @@ def run_options(history_help: str) -> Callable[[Callable[..., None]], Callable[.
 
 def write_history(path: Path, columns: dict[str, object]) -> None:
     """Write equal-length columns to a CSV file, header first; complete or not at all."""
-    tmp = path.with_name(path.name + ".part")
     names = list(columns)
     rows = zip(*(columns[n] for n in names), strict=True)
-    with tmp.open("w", newline="") as fh:
+    with open_replacing(path, "w", newline="") as fh:
         out = csv.writer(fh)
         out.writerow(names)
         for row in rows:
             out.writerow(f"{v:.9g}" for v in row)
-    tmp.replace(path)
 
 
 def _print_impact(r: BatImpact) -> None:

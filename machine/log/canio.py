@@ -14,8 +14,10 @@ from typing import Any
 import can
 from can.io.generic import MessageReader
 
-from .atomicfile import replaced_when_done
+from plc.atomicfile import replaced_when_done
+
 from .read import iter_frames
+from .topics import LogError
 
 
 class McapReader(MessageReader):
@@ -40,7 +42,7 @@ def to_can_log(log: Path, out: Path) -> int:
     out = Path(out)
     part = out.with_name(f".{out.stem}.part{out.suffix}")  # python-can goes by the suffix
     n = 0
-    with replaced_when_done(out, part), can.Logger(str(part)) as writer:
+    with replaced_when_done(out, part, error=LogError), can.Logger(str(part)) as writer:
         for msg in iter_frames(log):
             writer.on_message_received(msg)
             n += 1

@@ -15,7 +15,6 @@ import base64
 import binascii
 import csv
 import json
-import os
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -24,6 +23,8 @@ from typing import Any
 
 import can
 from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata
+
+from plc.atomicfile import open_replacing
 
 from . import topics as lt
 from .scan import Scan, check_file, records
@@ -267,16 +268,10 @@ def export_topic(path: Path, topic: str, out_csv: Path) -> int:
         rows.append((t_ns, flat))
     units = topic_units(path, topic)
     header = ["time_s"] + [f"{c} [{units[c]}]" if c in units else c for c in columns]
-    part = out_csv.with_name(out_csv.name + ".part")
-    try:
-        with open(part, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(header)
-            for t_ns, flat in rows:
-                sec, nsec = divmod(t_ns, 1_000_000_000)
-                w.writerow([f"{sec}.{nsec:09d}", *(_cell(flat.get(c)) for c in columns)])
-        os.replace(part, out_csv)
-    except OSError as exc:
-        part.unlink(missing_ok=True)
-        raise LogError(f"cannot write {out_csv}: {exc.strerror}") from exc
+    with open_replacing(out_csv, "w", newline="", error=LogError) as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for t_ns, flat in rows:
+            sec, nsec = divmod(t_ns, 1_000_000_000)
+            w.writerow([f"{sec}.{nsec:09d}", *(_cell(flat.get(c)) for c in columns)])
     return len(rows)

@@ -15,7 +15,6 @@ and is the same bytes for the same source.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,8 +22,9 @@ from typing import Any
 from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, IndexType, Writer
 
+from plc.atomicfile import open_replacing
+
 from . import topics as lt
-from .atomicfile import replaced_when_done
 from .scan import Scan, records
 from .topics import LogError
 
@@ -101,11 +101,8 @@ def recover(source: Path, out: Path, overwrite: bool = False) -> dict[str, Any]:
         raise LogError(f"the recovered log {out} must not be its source: name another file")
     if out.exists() and not overwrite:
         raise LogError(f"{out} already exists: choose another name (or --overwrite)")
-    part = out.with_name(out.name + ".part")
-    with replaced_when_done(out, part), open(part, "wb") as f:
+    with open_replacing(out, "wb", error=LogError) as f:
         summary = _rebuild(source, f)
-        f.flush()
-        os.fsync(f.fileno())
     return summary | {"out": str(out)}
 
 

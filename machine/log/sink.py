@@ -6,7 +6,8 @@ writes, a seek back to patch the length); the session logs two messages per CAN 
 appends the same record to the writer's open chunk in one write and updates the same
 index and statistics, so the file is byte-identical to one written with `add_message`
 (a test checks this) at about a quarter of the cost. It needs the writer's internals as
-mcap 1.x has them; if they are not there it falls back to the public `add_message`.
+mcap 1.x has them (pyproject pins mcap >=1.1,<2); if they are not there it falls back to
+the public `add_message` with a RuntimeWarning, never silently (a test checks both).
 
 A KeyboardInterrupt can land between two statements of the hot path. `repair()` rebuilds
 the open chunk's index and the statistics from the chunk bytes themselves (cutting off a
@@ -22,6 +23,7 @@ import itertools
 import signal
 import struct
 import threading
+import warnings
 from collections.abc import Iterator
 from typing import Any
 
@@ -56,8 +58,13 @@ class MessageSink:
         self._size: Any = getattr(writer, "_Writer__chunk_size", None)
         self._finalize: Any = getattr(writer, "_Writer__maybe_finalize_chunk", None)
         buffer = getattr(getattr(self._cb, "record_writer", None), "_buffer", None)
-        self.fast = fast and isinstance(buffer, io.BytesIO) and None not in (
+        usable = isinstance(buffer, io.BytesIO) and None not in (
             self._stats, self._chunks, self._size, self._finalize)
+        if fast and not usable:
+            warnings.warn("mcap's Writer no longer has the internals the log's hot path uses: "
+                          "logging through Writer.add_message, about 4x slower", RuntimeWarning,
+                          stacklevel=2)
+        self.fast = fast and usable
         self._snapshot: tuple[int, int, dict[int, int], int, int] | None = None
         self.add = self._add_fast if self.fast else self._add_public
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from types import TracebackType
@@ -39,6 +38,7 @@ import can
 import numpy as np
 from mcap.writer import CompressionType, IndexType, Writer
 
+from plc.atomicfile import check_replaceable, commit
 from plc.errors import PlcError
 from plc.fieldbus import HOST_DBC_NAME, database, dbc_path, host_dbc_path
 from solver.errors import BatrigError
@@ -49,7 +49,6 @@ from .sink import MessageSink, sigint_deferred
 
 CHUNK_SIZE = 4 * 1024 * 1024  # bytes; a shot (~1 s of bus) fits in one chunk
 PENDING_FRAMES = 8192  # frames kept before their signals are decoded, if no flush() came
-_FAST = True  # tests switch the hot path off to compare bytes
 _JOINT = b'{"timestamp":{"sec":%d,"nsec":%d},"joints":[{"name":"bat"'
 
 
@@ -57,13 +56,16 @@ class SessionLog:
     """Context manager writing one session's MCAP log; `close()` is idempotent."""
 
     def __init__(self, path: Path, metadata: Mapping[str, str],
-                 attachments: Mapping[str, bytes], *, overwrite: bool = False) -> None:
+                 attachments: Mapping[str, bytes], *, overwrite: bool = False,
+                 fast: bool = True) -> None:
         """Open `path.with_suffix('.mcap.part')`; write header, `session` metadata, attachments.
 
         :param metadata: the session's configuration (strings to strings).
         :param attachments: file name -> bytes (DBC files, bat/ball/machine TOML, PLC
             configuration and calibration). The two DBC files are added if not given.
         :param overwrite: replace an existing log at `path` on close (default: refuse).
+        :param fast: the sink's hot path (False: mcap's public `add_message`, the same
+            bytes about 4x slower; tests and the benchmark compare the two).
         :raises LogError: `path` exists (and not `overwrite`) or cannot be written.
         """
         self.path = Path(path)
@@ -74,6 +76,7 @@ class SessionLog:
         if not overwrite and self.path.exists():
             raise lt.LogError(f"log {self.path} already exists: choose another name")
         try:
+            check_replaceable(self.path)
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file: BinaryIO = open(self.part_path, "wb")  # closed by close() or discard()
         except OSError as exc:
@@ -82,7 +85,7 @@ class SessionLog:
         self._writer = Writer(self._file, chunk_size=CHUNK_SIZE,
                               compression=CompressionType.ZSTD, index_types=IndexType.ALL,
                               enable_crcs=True, enable_data_crcs=True)
-        self._sink = MessageSink(self._writer, fast=_FAST)
+        self._sink = MessageSink(self._writer, fast=fast)
         self._add = self._sink.add
         self._codec = FrameCodec(database())
         self._frames: dict[tuple[int, bool, str], tuple[FrameEncoder, bool]] = {}
@@ -111,6 +114,11 @@ class SessionLog:
                                         media_type=lt.media_type(name), data=bytes(data))
         self._frames_cid = self._channel(lt.CAN_FRAMES, lt.FRAME_JSONSCHEMA)
         self._file.flush()
+
+    @property
+    def fast(self) -> bool:
+        """True when messages go through the sink's hot path, False on `add_message`."""
+        return self._sink.fast
 
     # -- lifecycle ---------------------------------------------------------------------
 
@@ -144,10 +152,8 @@ class SessionLog:
             self._add = _refuse
             try:
                 self._writer.finish()
-                self._file.flush()
-                os.fsync(self._file.fileno())
                 self._file.close()
-                os.replace(self.part_path, self.path)
+                commit(self.part_path, self.path)
             except OSError as exc:
                 raise lt.LogError(f"cannot finish log {self.part_path}: {exc.strerror}") from exc
 

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from plc.atomicfile import replaced_when_done
 from solver import ballfe
 from solver.ball import Ball
 from solver.ballmesh import ball_mesh
@@ -342,14 +343,14 @@ def write_surface(surface: ImpactSurface, folder: Path) -> Path:
     """Store a surface in folder, atomically (temp name, then renamed); returns its path."""
     folder.mkdir(parents=True, exist_ok=True)
     path = _entry(folder, surface.spec.key())
-    tmp = path.with_name(f"{path.stem}.{os.getpid()}.part.npz")
     grid = surface.spec.grid
-    np.savez(tmp, table=surface.table, locations_m=np.array(grid.locations_m),
-             speeds_m_s=np.array(grid.speeds_m_s),
-             about=np.array(json.dumps({"bat": surface.spec.bat.name,
-                                        "ball": surface.spec.ball.name,
-                                        "mesh": surface.spec.mesh})))
-    os.replace(tmp, path)
+    # one side file per process (numpy keeps a name ending in .npz): builders may race
+    with replaced_when_done(path, path.with_name(f"{path.stem}.{os.getpid()}.part.npz")) as tmp:
+        np.savez(tmp, table=surface.table, locations_m=np.array(grid.locations_m),
+                 speeds_m_s=np.array(grid.speeds_m_s),
+                 about=np.array(json.dumps({"bat": surface.spec.bat.name,
+                                            "ball": surface.spec.ball.name,
+                                            "mesh": surface.spec.mesh})))
     surface.path = path
     return path
 

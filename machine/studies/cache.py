@@ -27,6 +27,7 @@ import numpy as np
 import scipy
 
 import solver
+from plc.atomicfile import replaced_when_done
 
 from . import points
 from .points import Outcome, Point
@@ -116,7 +117,7 @@ class ResultCache:
         """Store an outcome under key, atomically."""
         path = self._path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.part.npz")
-        np.savez(tmp, values=np.array(json.dumps(outcome.values, allow_nan=True)),
-                 t_s=outcome.t_s, force_N=outcome.force_N)
-        os.replace(tmp, path)
+        # one side file per process: workers may store the same key at once
+        with replaced_when_done(path, path.with_name(f"{path.stem}.{os.getpid()}.part.npz")) as tmp:
+            np.savez(tmp, values=np.array(json.dumps(outcome.values, allow_nan=True)),
+                     t_s=outcome.t_s, force_N=outcome.force_N)

@@ -9,12 +9,13 @@ import csv
 import dataclasses
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from matplotlib.figure import Figure
+
+from plc.atomicfile import open_replacing
 
 from .plots import save_png
 
@@ -73,11 +74,6 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def _replace(tmp: Path, path: Path) -> Path:
-    os.replace(tmp, path)
-    return path
-
-
 def _text(value: Any) -> Any:
     """A CSV cell: empty for None, floats (numpy's too) by the shortest exact repr."""
     if value is None:
@@ -90,22 +86,21 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> Path:
     columns: list[str] = []
     for row in rows:
         columns.extend(k for k in row if k not in columns)
-    tmp = path.with_name(path.name + ".part")
-    with tmp.open("w", newline="") as fh:
+    with open_replacing(path, "w", newline="") as fh:
         out = csv.writer(fh)
         out.writerow(columns)
         for row in rows:
             out.writerow([_text(row.get(c)) for c in columns])
-    return _replace(tmp, path)
+    return path
 
 
 def write_study(result: StudyOutput, folder: Path) -> dict[str, Path]:
     """Write NAME.csv, NAME.json and NAME.png into folder; returns their paths by kind."""
     folder.mkdir(parents=True, exist_ok=True)
     paths = {"csv": write_csv(result.rows, folder / f"{result.name}.csv")}
-    tmp = folder / f"{result.name}.json.part"
-    tmp.write_text(json.dumps(result.as_json(), indent=2) + "\n")
-    paths["json"] = _replace(tmp, folder / f"{result.name}.json")
+    paths["json"] = folder / f"{result.name}.json"
+    with open_replacing(paths["json"], "w") as fh:
+        fh.write(json.dumps(result.as_json(), indent=2) + "\n")
     if result.figure is not None:
         paths["png"] = save_png(result.figure, folder / f"{result.name}.png")
     return paths

@@ -7,13 +7,14 @@ studies can build them anywhere, and they are written as PNG.
 from __future__ import annotations
 
 import io
-import os
 from pathlib import Path
 from typing import Any
 
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+from plc.atomicfile import open_replacing
 
 from ..units import MPH_PER_MPS as MPS_TO_MPH
 
@@ -86,9 +87,8 @@ def png_bytes(fig: Figure) -> bytes:
 
 def save_png(fig: Figure, path: Path) -> Path:
     """Write the figure as PNG, atomically."""
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_bytes(png_bytes(fig))
-    os.replace(tmp, path)
+    with open_replacing(path, "wb") as fh:
+        fh.write(png_bytes(fig))
     return path
 
 

@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import base64
 import html
-import os
 from pathlib import Path
 from typing import Any
+
+from plc.atomicfile import open_replacing
 
 from .output import Check, StudyOutput
 
@@ -102,8 +103,7 @@ def write_report(results: list[StudyOutput], folder: Path, header: dict[str, Any
     for kind, text in (("md", markdown(results, header)), ("html", html_page(results, header,
                                                                                 pngs))):
         path = folder / f"report.{kind}"
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
+        with open_replacing(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
         paths[kind] = path
     return paths
