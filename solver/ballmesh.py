@@ -20,6 +20,7 @@ from .errors import ModelError
 # level -> (n, m): n elements along the core's half-width (4n along the surface arc),
 # m layers in the ring. m ~ 0.6 n keeps the ring's quads close to square.
 LEVELS: dict[str, tuple[int, int]] = {"coarse": (6, 4), "default": (10, 6), "fine": (16, 10)}
+MESH_NAMES: tuple[str, ...] = tuple(LEVELS)  # coarse to fine; the CLI's --mesh choices
 
 CORE_HALF_WIDTH = 0.45  # core half-square side over R: 0.45 keeps the 45-degree ring quads fat
 CORE_BULGE = 0.3  # blend of the core's sides toward their circumscribed circle (0 = square)
@@ -211,7 +212,7 @@ def _build(level: str, radius_m: float) -> BallMesh:
 def ball_mesh(radius_m: float, level: str = "default") -> BallMesh:
     """The O-grid mesh of a sphere of radius radius_m (m) at a named refinement level."""
     if level not in LEVELS:
-        allowed = ", ".join(LEVELS)
+        allowed = ", ".join(MESH_NAMES)
         raise ModelError(f"unknown ball mesh level '{level}': use one of {allowed}")
     if not (math.isfinite(radius_m) and radius_m > 0.0):
         raise ModelError(f"ball radius {radius_m!r} m is not allowed: use a finite radius > 0")

@@ -13,7 +13,7 @@ from solver.catalogue import names
 from solver.summary import bat_summary, bend_summary, paper_values
 
 from ..session.run import SessionRequest, prepare_session
-from .common import console, emit_json, print_session, run_with_progress
+from .common import console, emit_json, json_option, print_session, run_with_progress
 
 
 @click.group()
@@ -76,7 +76,7 @@ def _bend_table(results: list[dict[str, Any]]) -> Table:
 
 
 @bat.command("list")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+@json_option("Print JSON instead of a table.")
 def bat_list(as_json: bool) -> None:
     """List the catalogue's bats with their mass properties."""
     summaries = [bat_summary(load_bat(n)) for n in names("bats")]
@@ -88,7 +88,7 @@ def bat_list(as_json: bool) -> None:
 
 @bat.command("show")
 @click.argument("bat_name", metavar="NAME|FILE")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@json_option()
 def bat_show(bat_name: str, as_json: bool) -> None:
     """Show one bat: mass, CG, MOI about the pivot, pendulum period, COP and modes."""
     s = bat_summary(load_bat(bat_name))
@@ -112,7 +112,7 @@ def bat_show(bat_name: str, as_json: bool) -> None:
 
 @click.command()
 @click.argument("bat_name", metavar="NAME|FILE")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+@json_option("Print JSON instead of a table.")
 def bend(bat_name: str, as_json: bool) -> None:
     """Three-point bend of Table 5 (Castigliano, bending + shear)."""
     r = bend_summary(load_bat(bat_name))

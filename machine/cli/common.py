@@ -5,8 +5,9 @@ from __future__ import annotations
 import importlib
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 import click
 from click.utils import make_default_short_help
@@ -16,12 +17,14 @@ from rich.table import Table
 
 from ..units import MPH_PER_MPS
 
+F = TypeVar("F", bound=Callable[..., Any])
+
 if TYPE_CHECKING:
     from ..session.run import PreparedSession
     from ..session.session import ShotOutcome
 
-__all__ = ["MPH_PER_MPS", "LazyCommand", "LazyGroup", "console", "emit_json", "load_command",
-           "print_session", "run_with_progress"]
+__all__ = ["MPH_PER_MPS", "LazyCommand", "LazyGroup", "console", "emit_json", "json_option",
+           "load_command", "mesh_option", "print_session", "run_with_progress"]
 
 
 
@@ -29,6 +32,22 @@ def console() -> Console:
     """A rich console; 120 columns when the output is not a terminal."""
     # A pipe or a CI log has no width; rich would fold the tables to 80 columns.
     return Console(highlight=False, width=None if sys.stdout.isatty() else 120)
+
+
+def json_option(help: str = "Print JSON instead of text.") -> Callable[[F], F]:
+    """The `--json` flag every command takes (parameter `as_json`), with its own help line."""
+    return click.option("--json", "as_json", is_flag=True, help=help)
+
+
+def mesh_option(default: str | None = "coarse", help: str = "Ball mesh of the impact solver.",
+                show_default: bool = True) -> Callable[[F], F]:
+    """The `--mesh` option: one of the solver's mesh names (solver.ballmesh.MESH_NAMES)."""
+    # imported here, not at the top: solver.ballmesh loads numpy, and `batrig --help`
+    # imports this module but must not load numpy
+    from solver.ballmesh import MESH_NAMES
+
+    return click.option("--mesh", type=click.Choice(MESH_NAMES), default=default,
+                        show_default=show_default, help=help)
 
 
 def emit_json(data: Any) -> None:

@@ -22,7 +22,7 @@ from ..rig.faults import parse_fault
 from ..session.calibrate import calibrate, plc_config
 from ..session.realtime import ReadyGuard, run_host, run_machine
 from ..session.runlog import RunLog
-from .common import emit_json
+from .common import emit_json, json_option, mesh_option
 
 EPOCH_HELP = ("Session time zero as CLOCK_MONOTONIC ns, the same for every process of one "
               "HIL run (default: now).")
@@ -45,8 +45,7 @@ def _bus_options(fn):
               help="Seconds to run.")
 @click.option("--epoch-ns", type=int, default=None, help=EPOCH_HELP)
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--mesh", type=click.Choice(["coarse", "default", "fine"]), default="coarse",
-              show_default=True, help="Ball mesh of the impact solver.")
+@mesh_option()
 @click.option("--impact", "impact_kind", type=click.Choice(KINDS), default="surface",
               show_default=True, help="Who answers a contact: the impact surface (built or "
               "loaded before the epoch; `machine surface` pre-builds it) or the FE solver "
@@ -61,7 +60,7 @@ def _bus_options(fn):
               default=None, help="Write the run's MCAP log (as a session's) in this folder.")
 @click.option("--rt/--no-rt", "realtime_policy", default=True, show_default=True,
               help="Ask the OS for a real-time policy (or a better nice value).")
-@click.option("--json", "as_json", is_flag=True, help="Print the run's figures as JSON.")
+@json_option("Print the run's figures as JSON.")
 def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str,
                 ball_name: str, machine_name: str, duration: float, epoch_ns: int | None,
                 seed: int, mesh: str, faults: tuple[str, ...], as_json: bool,

@@ -16,9 +16,7 @@ from solver.fitball import fit_ball
 from solver.wall import wall_impact
 
 from ..units import MPH_PER_MPS
-from .common import console, emit_json
-
-MESHES = click.Choice(["coarse", "default", "fine"])
+from .common import console, emit_json, json_option, mesh_option
 
 
 def run_options(history_help: str) -> Callable[[Callable[..., None]], Callable[..., None]]:
@@ -31,10 +29,8 @@ def run_options(history_help: str) -> Callable[[Callable[..., None]], Callable[.
             metavar="FILE.csv",
             help=history_help,
         )(fn)
-        fn = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")(fn)
-        return click.option(
-            "--mesh", type=MESHES, default="default", show_default=True, help="Ball mesh."
-        )(fn)
+        fn = json_option()(fn)
+        return mesh_option("default", "Ball mesh.")(fn)
 
     return add
 
@@ -197,8 +193,8 @@ def wall(
 @click.option(
     "--speed", type=float, required=True, metavar="MPS", help="Ball speed onto the load cell, m/s."
 )
-@click.option("--mesh", type=MESHES, default="default", show_default=True, help="Ball mesh.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@mesh_option("default", "Ball mesh.")
+@json_option()
 def fit_ball_command(
     csv_path: Path, ball_name: str, speed: float, mesh: str, as_json: bool
 ) -> None:

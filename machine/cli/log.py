@@ -9,7 +9,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..log.read import export_topic, log_info
-from .common import console, emit_json
+from .common import console, emit_json, json_option
 
 _FILE = click.Path(path_type=Path)  # existence is checked by the reader: one clear line
 
@@ -21,7 +21,7 @@ def log() -> None:
 
 @log.command("info")
 @click.argument("file", type=_FILE)
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@json_option("Print the summary as JSON.")
 def info(file: Path, as_json: bool) -> None:
     """What a log holds: duration, topics and message counts, shots, configuration.
 
@@ -102,7 +102,7 @@ def to_can(file: Path, out: Path) -> None:
               type=click.Path(dir_okay=False, path_type=Path),
               help="The MCAP file to write (refused if it exists, unless --overwrite).")
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
-@click.option("--json", "as_json", is_flag=True, help="Print what was recovered as JSON.")
+@json_option("Print what was recovered as JSON.")
 def recover_command(file: Path, out: Path, overwrite: bool, as_json: bool) -> None:
     """Rebuild a valid, finished MCAP log from a killed session's .mcap.part or a damaged log.
 

@@ -25,7 +25,7 @@ from ..rig.rig import Rig
 from ..session.calibrate import calibrate as run_calibration
 from ..session.calibrate import calibration_dict, pitch_at, plc_config, pressure_for_speed
 from ..units import MPH_PER_MPS
-from .common import console, emit_json
+from .common import console, emit_json, json_option
 
 PAPER_POWER_W = 3200.0  # Fig 10: power to bring the 3 mm aluminum bat to 31 m/s over 180 deg
 
@@ -33,7 +33,6 @@ bat_option = click.option("--bat", "bat_name", required=True, metavar="NAME|FILE
                           help="Bat from the catalogue or a TOML file.")
 machine_option = click.option("--machine", "machine_name", default="default", show_default=True,
                               metavar="NAME|FILE", help="Machine: a packaged name or a TOML file.")
-json_option = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 
 
 @click.group()
@@ -53,7 +52,7 @@ def _grid(text: str | None, name: str, scale: float = 1.0) -> tuple[float, ...] 
 @click.option("--pressures", metavar="START:STOP:STEP|LIST", help="Pressures, bar gauge.")
 @click.option("--rpm", "rpm_grid", metavar="START:STOP:STEP|LIST", help="Wheel speeds, rpm.")
 @click.option("--location", "location_mm", type=float, help="Impact location, mm from the knob.")
-@json_option
+@json_option()
 def calibrate(bat_name: str, machine_name: str, write_path: str | None, pressures: str | None,
               rpm_grid: str | None, location_mm: float | None, as_json: bool) -> None:
     """Swing speed and time to impact per pressure; pitch speed and feed-to-impact per rpm."""
@@ -143,7 +142,7 @@ def swing_dict(s: SwingResult, bat: str) -> dict[str, Any]:
 @click.option("--speed", "speed_mps", type=float,
               help="Find the pressure for this swing speed (m/s at 150 mm from the barrel end).")
 @click.option("--no-brake", is_flag=True, help="Do not reverse the valve (overtravel test).")
-@json_option
+@json_option()
 def swing(bat_name: str, machine_name: str, pressure_bar: float | None, speed_mps: float | None,
           no_brake: bool, as_json: bool) -> None:
     """One open-loop swing: speed at the impact angle, timing, power, where the bat stops."""
@@ -186,7 +185,7 @@ def swing(bat_name: str, machine_name: str, pressure_bar: float | None, speed_mp
 @machine_option
 @click.option("--rpm", type=float, required=True, help="Both wheels, rpm.")
 @click.option("--location", "location_mm", type=float, help="Impact location, mm from the knob.")
-@json_option
+@json_option()
 def pitch(bat_name: str, machine_name: str, rpm: float, location_mm: float | None,
           as_json: bool) -> None:
     """One pitch: exit and pitch speed, wheel sag, transit, flight and drop."""
@@ -222,7 +221,7 @@ def load_dict(load: BusLoad) -> dict[str, Any]:
 
 @machine.command()
 @machine_option
-@json_option
+@json_option()
 def busload(machine_name: str, as_json: bool) -> None:
     """CAN bus load of the machine's frames at its bitrate (refused above its limit)."""
     m = load_machine(machine_name)
@@ -277,7 +276,7 @@ def machine_summary(machine_name: str) -> dict[str, Any]:
 
 @machine.command()
 @machine_option
-@json_option
+@json_option()
 def show(machine_name: str, as_json: bool) -> None:
     """The machine's main dimensions and limits."""
     s = machine_summary(machine_name)

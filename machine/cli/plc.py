@@ -18,6 +18,7 @@ from plc.sequence import ShotSequence
 from solver.errors import BatrigError
 
 from ..rig.buses import open_bus
+from .common import json_option
 
 
 def default_config() -> PlcConfig:
@@ -60,7 +61,7 @@ def check_watchdog(watchdog_ms: float, scan_ms: float, where: str) -> None:
 @click.option("--phase-ms", type=float, default=None,
               help="Start each scan this long after its cycle instant, so the field frames of "
                    "the instant are in (default: 0.5, or half the scan if shorter).")
-@click.option("--json", "as_json", is_flag=True, help="Print the scan statistics as JSON.")
+@json_option("Print the scan statistics as JSON.")
 def plc_command(interface: str, channel: str, bitrate: int | None, config_path: Path | None,
                 scan_ms: float, duration: float | None, epoch_ns: int | None,
                 watchdog_ms: float | None, rt: bool, as_json: bool,

@@ -8,12 +8,12 @@ from pathlib import Path
 import click
 
 from ..session.replay import replay
-from .common import console, emit_json
+from .common import console, emit_json, json_option
 
 
 @click.command("replay")
 @click.argument("log_path", metavar="FILE", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@json_option()
 @click.option("--realtime", is_flag=True,
               help="Instead: play the recorded field and host frames on a bus, on the wall "
                    "clock, for an external PLC or CAN tool.")

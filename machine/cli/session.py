@@ -8,7 +8,7 @@ import click
 
 from ..plant.impactprovider import KINDS
 from ..session.run import DEFAULT_LOCATIONS, SessionRequest, prepare_session
-from .common import emit_json, print_session, run_with_progress
+from .common import emit_json, json_option, mesh_option, print_session, run_with_progress
 
 
 @click.command("session")
@@ -31,8 +31,7 @@ from .common import emit_json, print_session, run_with_progress
 @click.option("--bat-id", default="", help="The bat's identity for the log.")
 @click.option("--ball-lot", default="", help="The ball lot for the log.")
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--mesh", type=click.Choice(["coarse", "default", "fine"]), default="coarse",
-              show_default=True, help="Ball mesh of the impact solver.")
+@mesh_option()
 @click.option("--log", "log_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("logs"), show_default=True, help="Folder for the MCAP log.")
 @click.option("--fault", "faults", multiple=True, metavar="KIND[:TARGET][@T[-T2]][=RATE]",
@@ -46,7 +45,7 @@ from .common import emit_json, print_session, run_with_progress
               help="Who answers each contact: the FE solver (exact), or its response surface "
                    "(built once per bat, ball and mesh; see `machine surface`).")
 @click.option("--plot", is_flag=True, help="Also write a PNG of hit speed vs location.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+@json_option("Print JSON instead of a table.")
 def session_command(bat_name: str, ball_name: str, machine_name: str, swing_speed: float,
                     pitch_speed: float, protocol: str, locations: str, shots_per_location: int,
                     hits: int, bbcor_limit: float, bat_id: str, ball_lot: str, seed: int,

@@ -26,9 +26,7 @@ from ..studies import NAMES
 from ..studies.errors import StudyError
 from ..studies.grid import HITTING_SURFACE_MM, parse_locations, parse_walls
 from ..studies.settings import StudySettings
-from .common import console, emit_json
-
-MESHES = click.Choice(["coarse", "default", "fine"])
+from .common import console, emit_json, json_option, mesh_option
 
 
 class _Bar:
@@ -117,7 +115,7 @@ def _print_study(con: Console, result: Any, files: dict[str, Path]) -> None:
 @click.argument("name", type=click.Choice([*NAMES, "all"]), metavar="NAME")
 @click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path), metavar="DIR",
               help="Folder for NAME.csv, NAME.json, NAME.png (and report.md/.html for 'all').")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@json_option()
 @click.option("--workers", type=int, default=None, metavar="N",
               help="Local worker processes [default: the machine's cores].")
 @click.option("--scheduler", metavar="ADDRESS",
@@ -137,7 +135,7 @@ def _print_study(con: Console, result: Any, files: dict[str, Path]) -> None:
               help="Impact location of figs 9-10, mm from the knob [default 700].")
 @click.option("--walls", metavar="GRID",
               help="Aluminium barrel walls of figs 9-10, mm [default 2:4:0.5].")
-@click.option("--mesh", type=MESHES, default=None, help="Ball mesh [default: default].")
+@mesh_option(None, "Ball mesh [default: default].", show_default=False)
 @click.option("--bat", "bats", multiple=True, metavar="NAME|FILE",
               help="Your bat, swept beside the paper's in figs 8, 11 and 12 (repeatable).")
 def study(name: str, out_dir: Path, as_json: bool, workers: int | None, scheduler: str | None,

@@ -12,22 +12,19 @@ from solver.bat import load_bat
 from solver.errors import ModelError
 
 from ..plant.impactsurface import CACHE_ENV, describe, load_surface
-from .common import console, emit_json
-
-MESHES = ("coarse", "default", "fine")
+from .common import console, emit_json, json_option, mesh_option
 
 
 @click.command("surface")
 @click.option("--bat", "bat_name", required=True, metavar="NAME|FILE", help="Bat.")
 @click.option("--ball", "ball_name", required=True, metavar="NAME|FILE", help="Ball.")
-@click.option("--mesh", type=click.Choice(MESHES), default="coarse", show_default=True,
-              help="Ball mesh of the impact solver.")
+@mesh_option()
 @click.option("--workers", type=int, default=None,
               help="Solver processes [default: one per CPU].")
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False, path_type=Path),
               metavar="DIR", help=f"Cache folder [default: ${CACHE_ENV}, else the user's "
                                   "cache dir, batrig/surfaces].")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@json_option()
 def surface_command(bat_name: str, ball_name: str, mesh: str, workers: int | None,
                     cache_dir: Path | None, as_json: bool) -> None:
     """Pre-build the impact surface that `session --impact surface` and `machine run` use."""
