@@ -61,14 +61,6 @@ def text(table: dict[str, Any], key: str, where: str, default: str | None = None
     return value
 
 
-def table_of(table: dict[str, Any], key: str, where: str) -> dict[str, Any]:
-    """A sub-table field from `table[key]`."""
-    value = table.get(key)
-    if not isinstance(value, dict):
-        raise ModelError(f"{where}: missing table [{key}]")
-    return value
-
-
 def pairs(table: dict[str, Any], key: str, where: str) -> tuple[tuple[float, float], ...]:
     """A list of [x, y] number pairs, x strictly increasing, y >= 0."""
     raw = table.get(key)

@@ -52,7 +52,6 @@ __all__ = ["HEAD", "MAGIC", "PARSE_ERRORS", "PIECE", "TAIL", "Damage", "Scan", "
 MAGIC = bytes((137, 77, 67, 65, 80, 48, 13, 10))
 TAIL = HEAD.size + 20 + len(MAGIC)  # footer record and closing magic
 _ZSTD_SIGNATURE = b"\x04\x00\x00\x00zstd"  # a chunk's compression field, 37 bytes in
-_SKIPPED = {Opcode.MESSAGE_INDEX, Opcode.CHUNK_INDEX, Opcode.SUMMARY_OFFSET}  # framing only
 
 
 def kind(opcode: int) -> str | None:
