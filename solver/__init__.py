@@ -16,6 +16,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 if TYPE_CHECKING:
     from .ball import Ball, load_ball
+    from .ballmesh import MESH_NAMES
     from .bat import Bat, load_bat
     from .batimpact import BatImpact, bat_impact
     from .catalogue import names

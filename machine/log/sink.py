@@ -1,4 +1,4 @@
-"""The log's hot path into `mcap.writer.Writer` (used by `mcaplog` only).
+"""The log's hot path into `mcap.writer.Writer` (used by `writer.SessionLog` only).
 
 `Writer.add_message` costs about 2.5 us a message in mcap 1.6 (a dataclass, nine small
 writes, a seek back to patch the length); the session logs two messages per CAN frame at
