@@ -49,6 +49,19 @@ def test_impact_json_and_history(capsys, tmp_path) -> None:
     assert not (tmp_path / "h.csv.part").exists()
 
 
+
+def test_history_that_cannot_be_written_is_one_line(capsys, tmp_path) -> None:
+    hist = tmp_path / "no" / "dir" / "h.csv"
+    code, out, err = run(capsys, *IMPACT, "--mesh", "coarse", "--history", str(hist))
+    assert_user_error(code, out, err, f"cannot write {hist}")
+    link = tmp_path / "link.csv"
+    (tmp_path / "kept.csv").write_text("kept")
+    link.symlink_to(tmp_path / "kept.csv")  # the atomic write replaces only regular files
+    code, out, err = run(capsys, *IMPACT, "--mesh", "coarse", "--history", str(link))
+    assert_user_error(code, out, err, f"cannot write {link}", "not a regular file")
+    assert (tmp_path / "kept.csv").read_text() == "kept" and link.is_symlink()
+
+
 def test_impact_text(capsys) -> None:
     code, out, _ = run(capsys, *IMPACT, "--mesh", "coarse")
     assert code == 0 and "hit speed" in out and "mph" in out

@@ -12,6 +12,7 @@ from plc.atomicfile import open_replacing
 from solver.ball import load_ball
 from solver.bat import load_bat
 from solver.batimpact import BatImpact, bat_impact
+from solver.errors import ModelError
 from solver.fitball import fit_ball
 from solver.wall import wall_impact
 
@@ -39,7 +40,7 @@ def write_history(path: Path, columns: dict[str, object]) -> None:
     """Write equal-length columns to a CSV file, header first; complete or not at all."""
     names = list(columns)
     rows = zip(*(columns[n] for n in names), strict=True)
-    with open_replacing(path, "w", newline="") as fh:
+    with open_replacing(path, "w", newline="", error=ModelError) as fh:
         out = csv.writer(fh)
         out.writerow(names)
         for row in rows:

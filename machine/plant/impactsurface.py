@@ -345,7 +345,8 @@ def write_surface(surface: ImpactSurface, folder: Path) -> Path:
     path = _entry(folder, surface.spec.key())
     grid = surface.spec.grid
     # one side file per process (numpy keeps a name ending in .npz): builders may race
-    with replaced_when_done(path, path.with_name(f"{path.stem}.{os.getpid()}.part.npz")) as tmp:
+    with replaced_when_done(path, path.with_name(f"{path.stem}.{os.getpid()}.part.npz"),
+                            error=ModelError) as tmp:
         np.savez(tmp, table=surface.table, locations_m=np.array(grid.locations_m),
                  speeds_m_s=np.array(grid.speeds_m_s),
                  about=np.array(json.dumps({"bat": surface.spec.bat.name,

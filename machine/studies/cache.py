@@ -30,6 +30,7 @@ import solver
 from plc.atomicfile import replaced_when_done
 
 from . import points
+from .errors import StudyError
 from .points import Outcome, Point
 
 CACHE_FORMAT = 1  # bump when the layout of an entry changes
@@ -118,6 +119,7 @@ class ResultCache:
         path = self._path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         # one side file per process: workers may store the same key at once
-        with replaced_when_done(path, path.with_name(f"{path.stem}.{os.getpid()}.part.npz")) as tmp:
+        with replaced_when_done(path, path.with_name(f"{path.stem}.{os.getpid()}.part.npz"),
+                                error=StudyError) as tmp:
             np.savez(tmp, values=np.array(json.dumps(outcome.values, allow_nan=True)),
                      t_s=outcome.t_s, force_N=outcome.force_N)

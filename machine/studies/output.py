@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from plc.atomicfile import open_replacing
 
+from .errors import StudyError
 from .plots import save_png
 
 
@@ -86,7 +87,7 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> Path:
     columns: list[str] = []
     for row in rows:
         columns.extend(k for k in row if k not in columns)
-    with open_replacing(path, "w", newline="") as fh:
+    with open_replacing(path, "w", newline="", error=StudyError) as fh:
         out = csv.writer(fh)
         out.writerow(columns)
         for row in rows:
@@ -99,7 +100,7 @@ def write_study(result: StudyOutput, folder: Path) -> dict[str, Path]:
     folder.mkdir(parents=True, exist_ok=True)
     paths = {"csv": write_csv(result.rows, folder / f"{result.name}.csv")}
     paths["json"] = folder / f"{result.name}.json"
-    with open_replacing(paths["json"], "w") as fh:
+    with open_replacing(paths["json"], "w", error=StudyError) as fh:
         fh.write(json.dumps(result.as_json(), indent=2) + "\n")
     if result.figure is not None:
         paths["png"] = save_png(result.figure, folder / f"{result.name}.png")

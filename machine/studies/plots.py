@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 from plc.atomicfile import open_replacing
 
 from ..units import MPH_PER_MPS as MPS_TO_MPH
+from .errors import StudyError
 
 DPI = 110
 
@@ -87,7 +88,7 @@ def png_bytes(fig: Figure) -> bytes:
 
 def save_png(fig: Figure, path: Path) -> Path:
     """Write the figure as PNG, atomically."""
-    with open_replacing(path, "wb") as fh:
+    with open_replacing(path, "wb", error=StudyError) as fh:
         fh.write(png_bytes(fig))
     return path
 

@@ -11,6 +11,7 @@ from typing import Any
 
 from plc.atomicfile import open_replacing
 
+from .errors import StudyError
 from .output import Check, StudyOutput
 
 VERDICT = {True: "yes", False: "**NO**", None: "n/a"}
@@ -103,7 +104,7 @@ def write_report(results: list[StudyOutput], folder: Path, header: dict[str, Any
     for kind, text in (("md", markdown(results, header)), ("html", html_page(results, header,
                                                                                 pngs))):
         path = folder / f"report.{kind}"
-        with open_replacing(path, "w", encoding="utf-8") as fh:
+        with open_replacing(path, "w", encoding="utf-8", error=StudyError) as fh:
             fh.write(text)
         paths[kind] = path
     return paths
