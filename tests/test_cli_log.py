@@ -64,6 +64,15 @@ def test_export_csv(capsys: pytest.CaptureFixture[str], log_path: Path, tmp_path
     assert not out_csv.with_name(out_csv.name + ".part").exists()
 
 
+
+def test_export_json_says_what_was_written(capsys: pytest.CaptureFixture[str], log_path: Path,
+                                           tmp_path: Path) -> None:
+    out_csv = tmp_path / "joint.csv"
+    data = run_json(capsys, "log", "export", str(log_path), "--topic", lt.BAT_JOINT,
+                    "--csv", str(out_csv))
+    assert data == {"rows": len(out_csv.read_text().splitlines()) - 1, "topic": lt.BAT_JOINT,
+                    "out": str(out_csv)}
+
 def test_export_joint_and_reports(capsys: pytest.CaptureFixture[str], log_path: Path,
                                   tmp_path: Path) -> None:
     joint = tmp_path / "joint.csv"

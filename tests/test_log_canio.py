@@ -7,7 +7,7 @@ import pytest
 
 from machine.log.read import iter_frames
 
-from .cli_helpers import assert_user_error, run
+from .cli_helpers import assert_user_error, run, run_json
 from .test_session_replay import log  # noqa: F401 - the session-log fixture
 
 
@@ -25,6 +25,12 @@ def test_to_can_round_trip(capsys, tmp_path, log, suffix) -> None:  # noqa: F811
         # ASC keeps 6 decimals of a second, BLF and candump ns to us: 1 us.
         assert b.timestamp - t0b == pytest.approx(a.timestamp - t0a, abs=1e-6)
 
+
+
+def test_to_can_json_counts_the_frames(capsys, tmp_path, log) -> None:  # noqa: F811
+    out = tmp_path / "frames.blf"
+    data = run_json(capsys, "log", "to-can", str(log), str(out))
+    assert data == {"frames": len(list(iter_frames(log))), "out": str(out)}
 
 def test_logreader_plugin_reads_mcap(log) -> None:  # noqa: F811
     frames = list(can.LogReader(str(log)))

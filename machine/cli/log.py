@@ -73,16 +73,21 @@ def info(file: Path, as_json: bool) -> None:
 @click.option("--topic", required=True, help="Topic to export, e.g. /can/TorqueSamples.")
 @click.option("--csv", "out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="CSV file to write (time_s, then one column per field, units in [ ]).")
-def export(file: Path, topic: str, out: Path) -> None:
+@json_option("Print what was written as JSON.")
+def export(file: Path, topic: str, out: Path, as_json: bool) -> None:
     """Write one topic of a log as CSV for analysis in a spreadsheet."""
     rows = export_topic(file, topic, out)
+    if as_json:
+        emit_json({"rows": rows, "topic": topic, "out": str(out)})
+        return
     click.echo(f"{rows} rows of {topic} written to {out}")
 
 
 @log.command("to-can")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
-def to_can(file: Path, out: Path) -> None:
+@json_option("Print what was written as JSON.")
+def to_can(file: Path, out: Path, as_json: bool) -> None:
     """Convert a log's CAN frames to python-can's ASC, BLF or candump .log format."""
     from solver.errors import ModelError
 
@@ -93,6 +98,9 @@ def to_can(file: Path, out: Path) -> None:
     if not file.exists():
         raise ModelError(f"log '{file}' does not exist")
     n = to_can_log(file, out)
+    if as_json:
+        emit_json({"frames": n, "out": str(out)})
+        return
     click.echo(f"{n} frames written to {out}")
 
 
