@@ -16,6 +16,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 if TYPE_CHECKING:
     from .ball import Ball, load_ball
+    from .ballmesh import MESH_NAMES
     from .bat import Bat, load_bat
     from .batimpact import BatImpact, bat_impact
     from .catalogue import names
@@ -32,6 +33,7 @@ _NAMES = {
     "BatImpact": "batimpact",
     "BatrigError": "errors",
     "CatalogueError": "errors",
+    "MESH_NAMES": "ballmesh",
     "ModelError": "errors",
     "bat_impact": "batimpact",
     "bat_summary": "summary",
@@ -47,6 +49,7 @@ __all__ = [
     "BatImpact",
     "BatrigError",
     "CatalogueError",
+    "MESH_NAMES",
     "ModelError",
     "bat_impact",
     "bat_summary",

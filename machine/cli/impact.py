@@ -8,16 +8,16 @@ from pathlib import Path
 
 import click
 
+from plc.atomicfile import open_replacing
 from solver.ball import load_ball
 from solver.bat import load_bat
 from solver.batimpact import BatImpact, bat_impact
+from solver.errors import ModelError
 from solver.fitball import fit_ball
 from solver.wall import wall_impact
 
 from ..units import MPH_PER_MPS
-from .common import console, emit_json
-
-MESHES = click.Choice(["coarse", "default", "fine"])
+from .common import console, emit_json, json_option, mesh_option
 
 
 def run_options(history_help: str) -> Callable[[Callable[..., None]], Callable[..., None]]:
@@ -30,25 +30,21 @@ def run_options(history_help: str) -> Callable[[Callable[..., None]], Callable[.
             metavar="FILE.csv",
             help=history_help,
         )(fn)
-        fn = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")(fn)
-        return click.option(
-            "--mesh", type=MESHES, default="default", show_default=True, help="Ball mesh."
-        )(fn)
+        fn = json_option()(fn)
+        return mesh_option("default", "Ball mesh.")(fn)
 
     return add
 
 
 def write_history(path: Path, columns: dict[str, object]) -> None:
     """Write equal-length columns to a CSV file, header first; complete or not at all."""
-    tmp = path.with_name(path.name + ".part")
     names = list(columns)
     rows = zip(*(columns[n] for n in names), strict=True)
-    with tmp.open("w", newline="") as fh:
+    with open_replacing(path, "w", newline="", error=ModelError) as fh:
         out = csv.writer(fh)
         out.writerow(names)
         for row in rows:
             out.writerow(f"{v:.9g}" for v in row)
-    tmp.replace(path)
 
 
 def _print_impact(r: BatImpact) -> None:
@@ -198,8 +194,8 @@ def wall(
 @click.option(
     "--speed", type=float, required=True, metavar="MPS", help="Ball speed onto the load cell, m/s."
 )
-@click.option("--mesh", type=MESHES, default="default", show_default=True, help="Ball mesh.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@mesh_option("default", "Ball mesh.")
+@json_option()
 def fit_ball_command(
     csv_path: Path, ball_name: str, speed: float, mesh: str, as_json: bool
 ) -> None:

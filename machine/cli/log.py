@@ -9,7 +9,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..log.read import export_topic, log_info
-from .common import console, emit_json
+from .common import console, emit_json, json_option
 
 _FILE = click.Path(path_type=Path)  # existence is checked by the reader: one clear line
 
@@ -21,7 +21,7 @@ def log() -> None:
 
 @log.command("info")
 @click.argument("file", type=_FILE)
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@json_option("Print the summary as JSON.")
 def info(file: Path, as_json: bool) -> None:
     """What a log holds: duration, topics and message counts, shots, configuration.
 
@@ -73,16 +73,21 @@ def info(file: Path, as_json: bool) -> None:
 @click.option("--topic", required=True, help="Topic to export, e.g. /can/TorqueSamples.")
 @click.option("--csv", "out", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="CSV file to write (time_s, then one column per field, units in [ ]).")
-def export(file: Path, topic: str, out: Path) -> None:
+@json_option("Print what was written as JSON.")
+def export(file: Path, topic: str, out: Path, as_json: bool) -> None:
     """Write one topic of a log as CSV for analysis in a spreadsheet."""
     rows = export_topic(file, topic, out)
+    if as_json:
+        emit_json({"rows": rows, "topic": topic, "out": str(out)})
+        return
     click.echo(f"{rows} rows of {topic} written to {out}")
 
 
 @log.command("to-can")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
-def to_can(file: Path, out: Path) -> None:
+@json_option("Print what was written as JSON.")
+def to_can(file: Path, out: Path, as_json: bool) -> None:
     """Convert a log's CAN frames to python-can's ASC, BLF or candump .log format."""
     from solver.errors import ModelError
 
@@ -93,6 +98,9 @@ def to_can(file: Path, out: Path) -> None:
     if not file.exists():
         raise ModelError(f"log '{file}' does not exist")
     n = to_can_log(file, out)
+    if as_json:
+        emit_json({"frames": n, "out": str(out)})
+        return
     click.echo(f"{n} frames written to {out}")
 
 
@@ -102,7 +110,7 @@ def to_can(file: Path, out: Path) -> None:
               type=click.Path(dir_okay=False, path_type=Path),
               help="The MCAP file to write (refused if it exists, unless --overwrite).")
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
-@click.option("--json", "as_json", is_flag=True, help="Print what was recovered as JSON.")
+@json_option("Print what was recovered as JSON.")
 def recover_command(file: Path, out: Path, overwrite: bool, as_json: bool) -> None:
     """Rebuild a valid, finished MCAP log from a killed session's .mcap.part or a damaged log.
 

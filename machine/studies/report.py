@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import base64
 import html
-import os
 from pathlib import Path
 from typing import Any
 
+from plc.atomicfile import open_replacing
+
+from .errors import StudyError
 from .output import Check, StudyOutput
 
 VERDICT = {True: "yes", False: "**NO**", None: "n/a"}
@@ -102,8 +104,7 @@ def write_report(results: list[StudyOutput], folder: Path, header: dict[str, Any
     for kind, text in (("md", markdown(results, header)), ("html", html_page(results, header,
                                                                                 pngs))):
         path = folder / f"report.{kind}"
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
+        with open_replacing(path, "w", encoding="utf-8", error=StudyError) as fh:
+            fh.write(text)
         paths[kind] = path
     return paths
