@@ -15,11 +15,13 @@ from typing import Any
 
 import can
 
+from plc.atomicfile import open_replacing
 from plc.config import dumps as plc_dumps
 from plc.events import Kind, Level
 from plc.fieldbus import database
 from plc.packing import layout
 from solver.catalogue import resolve
+from solver.errors import ModelError
 
 from ..config.machine import MachineConfig, resolve_machine
 from ..log.writer import SessionLog
@@ -185,6 +187,9 @@ def plot_hit_speeds(log: Path, shots: list[dict[str, Any]]) -> Path | None:
     ax.legend()
     fig.tight_layout()
     out = log.with_suffix(".png")
-    fig.savefig(out)
-    plt.close(fig)
+    try:
+        with open_replacing(out, "wb", error=ModelError) as fh:
+            fig.savefig(fh, format="png")
+    finally:
+        plt.close(fig)
     return out
