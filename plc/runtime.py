@@ -31,8 +31,8 @@ from .histogram import Histogram
 from .image import ProcessImage
 from .packing import FrameLayout
 from .rtpolicy import realtime
+from .units import MS_NS
 
-MS_NS = 1_000_000
 # A real-time scan starts this long after its cycle instant: the field frames of the
 # instant have arrived by then (see run_realtime), and the commands it sends reach the
 # machine before the next instant.

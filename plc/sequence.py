@@ -22,8 +22,8 @@ from .report import shot_report
 from .shot import Reason, Shot
 from .states import MOVING, Command, Mode, State
 from .supervision import Supervisor
+from .units import MS_NS as MS
 
-MS = 1_000_000
 TURN_BAND_DEG = 1.0  # the bat has turned back once its angle is this far below its peak
 # The value tables of ValveCmd (Position, Mode); BrakeCmd's and FeedCmd's Mode tables are
 # the same (tests/test_plc_dbc.py checks it).

@@ -17,8 +17,8 @@ from .fieldbus import database, unwrap_us
 from .image import ProcessImage
 from .states import MOVING, Command, Mode, State
 from .stillness import AngleTrack
+from .units import MS_NS as MS
 
-MS = 1_000_000
 ANGLE_STEP_DEG = 0.05  # an angle change smaller than this is noise, not motion
 # The shortest flag on the hub (16.5 deg) at the fastest swing (~45 m/s) takes 4 ms; a
 # switch's two edges 1 ms apart are a bounce, not the bat.
