@@ -89,6 +89,8 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
                 "interface": interface, "channel": channel, "epoch_ns": str(epoch),
                 "impact": impact_kind}
         log = RunLog(log_dir, meta, bat, ball, m, cfg)
+        if guard is not None:
+            guard.cleanups.append(log.discard)  # a run that never starts leaves no log
     failure: BaseException | None = None
     try:
         stats = run_machine(m, bat, ball, bus, epoch, duration, seed, mesh=mesh,

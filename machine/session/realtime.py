@@ -64,6 +64,7 @@ class ReadyGuard:
         self.t0 = time.monotonic_ns()
         self.epoch_ns, self.what = epoch_ns, what
         self.ready = threading.Event()
+        self.cleanups: list[Any] = []  # called before the exit (e.g. discard an opened log)
         delay = max(0.0, (epoch_ns - self.t0) * 1e-9)
         self._timer = threading.Timer(delay, self._check)
         self._timer.daemon = True
@@ -71,22 +72,30 @@ class ReadyGuard:
 
     def _check(self) -> None:
         if not self.ready.is_set():
-            ahead = (self.epoch_ns - self.t0) * 1e-9
-            sys.stderr.write(
-                f"error: {self.what} not ready at the epoch: set-up was still running "
-                f"{ahead:.1f} s after start; give --epoch-ns further ahead (first runs "
-                "compile the numba kernels: `batrig machine surface` and one earlier run "
-                "fill the caches)\n")
-            sys.stderr.flush()
-            os._exit(2)
+            self._fail()
+
+    def _fail(self) -> None:
+        ahead = (self.epoch_ns - self.t0) * 1e-9
+        for cleanup in self.cleanups:
+            try:
+                cleanup()
+            except Exception:  # noqa: BLE001 - the one line below is what matters
+                pass
+        sys.stderr.write(
+            f"error: {self.what} not ready at the epoch: set-up was still running "
+            f"{ahead:.1f} s after start; give --epoch-ns further ahead (first runs "
+            "compile the numba kernels and build the impact surface: `batrig machine "
+            "surface` and one earlier run fill the caches)\n")
+        sys.stderr.flush()
+        os._exit(2)
 
     def done(self) -> float:
         """Mark set-up complete; seconds of margin left before the epoch."""
         self.ready.set()
         self._timer.cancel()
         margin = (self.epoch_ns - time.monotonic_ns()) * 1e-9
-        if margin < 0:  # the timer had not run yet: same verdict
-            self._check()
+        if margin < 0:  # done, but after the epoch: as late as not done
+            self._fail()
         return margin
 
 

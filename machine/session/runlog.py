@@ -46,7 +46,10 @@ class RunLog:
         if not self._conn.poll(OPEN_TIMEOUT_S):
             self._proc.kill()
             raise BatrigError(f"the log writer did not start within {OPEN_TIMEOUT_S:g} s")
-        kind, value = self._conn.recv()
+        try:
+            kind, value = self._conn.recv()
+        except EOFError:
+            kind, value = "error", f"the log writer ended at its start (exit {self._proc.exitcode})"
         if kind == "error":
             self._proc.join()
             raise BatrigError(value)
@@ -72,6 +75,16 @@ class RunLog:
     def note(self, t_ns: int, text: str, name: str) -> None:
         """A line for /plc/log from the machine's side (fault injection, the operator)."""
         self._queue.put([("note", (t_ns, text, name))])
+
+    def discard(self) -> None:
+        """Abandon the log (the run never started): the writer removes its file."""
+        if self._closed:
+            return
+        self._closed = True
+        self._queue.put([("discard", None)])
+        self._queue.close()
+        self._queue.join_thread()
+        self._proc.join(timeout=10.0)
 
     def close(self, interrupted: BaseException | None = None) -> None:
         """Send what is left, let the writer finish the file; raise its error if it had one."""
@@ -124,14 +137,23 @@ def _writer(conn: Connection, data: Any, log_dir: Path, metadata: dict[str, str]
             if items and items[0][0] == "close":
                 reason = items[0][1]
                 break
+            if items and items[0][0] == "discard":
+                recorder.log.discard()  # nothing is finished: the file goes
+                return
             writer.take(items)
     finally:
+        if not recorder.log.closed:
+            _finish(conn, writer, recorder, reason)
+
+
+def _finish(conn: Connection, writer: _Writer, recorder: Any, reason: str | None) -> None:
+    """Write what is left in time order and finish the file; tell the parent how it went."""
+    try:
         writer.write(1 << 62)
-        try:
-            recorder.log.close(interrupted=None if reason is None else RuntimeError(reason))
-            conn.send(("closed", str(recorder.path)))
-        except Exception as exc:  # noqa: BLE001 - the parent says it in one line
-            conn.send(("error", f"cannot finish log {recorder.path}: {exc}"))
+        recorder.log.close(interrupted=None if reason is None else RuntimeError(reason))
+        conn.send(("closed", str(recorder.path)))
+    except Exception as exc:  # noqa: BLE001 - the parent says it in one line
+        conn.send(("error", f"cannot finish log {recorder.path}: {exc}"))
 
 
 class _Writer:
