@@ -10,7 +10,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple, TypeVar
 
 import click
-from click.utils import make_default_short_help
 from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
@@ -107,7 +106,8 @@ class LazyGroup(click.Group):
             return
         # As click's own: each help cut to one line beside the longest name.
         limit = formatter.width - 6 - max(len(n) for n in names)
-        rows = [(n, make_default_short_help(self.lazy[n].short_help, limit)
+        # a stand-in command carries the stored help through click's public shortening
+        rows = [(n, click.Command(n, help=self.lazy[n].short_help).get_short_help_str(limit)
                  if n not in self.commands else self.commands[n].get_short_help_str(limit))
                 for n in names]
         with formatter.section("Commands"):
