@@ -78,9 +78,7 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
     if cfg is None:
         cfg = plc_config(calibrate(m, bat), m, bat)
     impact = impact_solver(impact_kind, bat, ball, mesh, progress=not as_json)
-    bus = open_bus(interface, channel, bitrate)
-    stop = threading.Event()
-    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
+    # The log first: one that cannot be opened is refused before a bus is open.
     log = None
     if log_dir is not None:
         meta = {"bat": bat.name, "ball": ball.name, "machine": m.name, "bat_id": "",
@@ -91,6 +89,14 @@ def run_command(interface: str, channel: str, bitrate: int | None, bat_name: str
         log = RunLog(log_dir, meta, bat, ball, m, cfg)
         if guard is not None:
             guard.cleanups.append(log.discard)  # a run that never starts leaves no log
+    try:
+        bus = open_bus(interface, channel, bitrate)
+    except BaseException:
+        if log is not None:
+            log.discard()
+        raise
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
     failure: BaseException | None = None
     try:
         stats = run_machine(m, bat, ball, bus, epoch, duration, seed, mesh=mesh,

@@ -21,9 +21,11 @@ from typing import Any
 
 import can
 
-from plc.events import Level
+from plc.events import Level, transition
+from plc.faults import Fault
 from solver.errors import BatrigError
 
+FAULTS = frozenset(int(f) for f in Fault)
 HORIZON_NS = 200_000_000  # frames reach the machine up to a few ms late: order within this
 OPEN_TIMEOUT_S = 60.0  # the writer imports batrig and opens the file
 
@@ -120,7 +122,8 @@ def _writer(conn: Connection, data: Any, log_dir: Path, metadata: dict[str, str]
     try:
         recorder = open_session_log(log_dir, metadata, bat, ball, machine, cfg)
     except Exception as exc:  # noqa: BLE001 - one line for the parent to raise
-        conn.send(("error", str(exc)))
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        conn.send(("error", f"cannot write a log in {log_dir}: {why}"))
         return
     conn.send(("opened", str(recorder.path)))
     writer = _Writer(recorder)
@@ -196,7 +199,7 @@ class _Writer:
 
     def write(self, until_ns: int) -> None:
         """Write the frames stamped up to until_ns, in time order."""
-        from ..rig.host import fault_name, fault_text
+        from ..rig.host import fault_name
 
         pending, recorder, host = self._pending, self.recorder, self._host
         while pending and pending[0][0] <= until_ns:
@@ -211,10 +214,11 @@ class _Writer:
             if not host.take(msg):
                 continue
             if (host.state, host.fault) != before:
-                text = f"{before[0].name} -> {host.state.name}"
-                if host.fault:
-                    text += f": {fault_name(host.fault)} ({fault_text(host.fault)})"
-                self.log.plc_event(t, text, Level.ERROR if host.fault else Level.INFO)
+                # the PLC's own event, so that the line reads as a session's /plc/log
+                event = transition(t, before[0], host.state,
+                                   why=f"fault code {host.fault}" if host.fault else "",
+                                   fault=Fault(host.fault) if host.fault in FAULTS else Fault.NONE)
+                self.log.plc_event(t, event.text, Level.ERROR if host.fault else Level.INFO)
                 self.log.plc_state(t, host.state.name, fault_name(host.fault))
             shot = self._shot
             if shot and shot not in self._reported and (rep := host.report(shot)) is not None:
