@@ -3,6 +3,8 @@
     python tools/impact_golden.py --write   # the cases on the main before issue 14's speed
                                             # work, into tests/golden/impacts_before_speedup.json
     python tools/impact_golden.py --check   # the cases on today's code: the worst changes
+    python tools/impact_golden.py --sensitivity  # today's code against itself with the
+                                            # ball's speed moved by 1 ulp either way
 
 The cases: both catalogue bats and the sleeved (reinforced) bat at five locations from 450
 to 850 mm, on the coarse ball mesh at two swing/pitch speeds, a few on the default mesh, and
@@ -15,8 +17,11 @@ compares today's code with it.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import dataclasses
 import json
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -49,15 +54,16 @@ def cases() -> list[dict[str, Any]]:
     return out
 
 
-def run_case(case: dict[str, Any]) -> dict[str, float]:
-    """The guarded quantities of one case (SI units; the wall's hit speed is its rebound)."""
+def run_case(case: dict[str, Any], ulps: int = 0) -> dict[str, float]:
+    """The guarded quantities of one case (SI units; the wall's hit speed is its rebound);
+    ulps moves the ball's speed (the pitch, or the wall speed) by that many ulp."""
     from solver.ball import load_ball
 
     ball = load_ball("traditional")
     if case["kind"] == "wall":
         from solver.wall import wall_impact
 
-        w = wall_impact(ball, case["speed"], mesh=case["mesh"])
+        w = wall_impact(ball, _nudged(case["speed"], ulps), mesh=case["mesh"])
         return {"hit_speed_m_s": w.rebound_m_s, "omega_after_rad_s": 0.0,
                 "impulse_N_s": float(np.trapezoid(w.force_N, w.t_s)),
                 "peak_force_N": w.peak_force_N, "pivot_reaction_max_N": 0.0,
@@ -72,11 +78,41 @@ def run_case(case: dict[str, Any]) -> dict[str, float]:
 
         bat = dataclasses.replace(bat, barrel_model="ring")
     r = bat_impact(bat, ball, case["location_mm"] * 1e-3, case["swing"],
-                   case["pitch"], mesh=case["mesh"])
+                   _nudged(case["pitch"], ulps), mesh=case["mesh"])
     return {"hit_speed_m_s": r.hit_speed_m_s, "omega_after_rad_s": r.omega_after_rad_s,
             "impulse_N_s": float(np.trapezoid(r.force_N, r.t_s)),
             "peak_force_N": r.peak_force_N, "pivot_reaction_max_N": r.pivot_reaction_max_N,
             "peak_bending_stress_Pa": r.peak_bending_stress_Pa, "steps": float(r.steps)}
+
+
+def _nudged(value: float, ulps: int) -> float:
+    """value moved by ulps units in the last place (toward +inf for ulps > 0)."""
+    for _ in range(abs(ulps)):
+        value = float(np.nextafter(value, np.inf if ulps > 0 else -np.inf))
+    return value
+
+
+@contextlib.contextmanager
+def nudged_mesh(seed: int) -> Iterator[None]:
+    """Within: every ball mesh's nonzero node coordinates moved by 1 ulp, up or down at
+    random (seeded): the same mesh to round-off, with other round-off in every element."""
+    import solver.ballfe as ballfe
+
+    original = ballfe.ball_mesh
+
+    def nudged(radius_m: float, level: str = "default") -> Any:
+        grid = original(radius_m, level)
+        rng = np.random.default_rng(seed)
+        x = np.array(grid.nodes)
+        away = np.where(rng.random(x.shape) < 0.5, -np.inf, np.inf)
+        x = np.where(x != 0.0, np.nextafter(x, away), x)
+        return dataclasses.replace(grid, nodes=x)
+
+    ballfe.ball_mesh = nudged
+    try:
+        yield
+    finally:
+        ballfe.ball_mesh = original
 
 
 def relative_change(old: float, new: float) -> float:
@@ -118,11 +154,41 @@ def check() -> None:
         print(f"  {q:24s} worst relative change {rel:.3e}  {case}")
 
 
+def sensitivity() -> None:
+    """Today's code against itself with inputs 1 ulp apart: the spread that round-off
+    alone gives each quantity (worst and median relative change over the cases, and how
+    many runs changed their number of steps). Two kinds: the ball's speed +-1 ulp (every
+    node alike), and every node coordinate +-1 ulp at random (three seeds)."""
+    base = [run_case(c) for c in cases()]
+    kinds = {"ball speed +-1 ulp": [(u, None) for u in (1, -1)],
+             "node coordinates +-1 ulp": [(0, seed) for seed in (1, 2, 3)]}
+    for kind, runs in kinds.items():
+        changes: dict[str, list[float]] = {q: [] for q in QUANTITIES}
+        worst = dict.fromkeys(QUANTITIES, (0.0, None))
+        moved_steps = 0
+        for ulps, seed in runs:
+            with nudged_mesh(seed) if seed is not None else contextlib.nullcontext():
+                for case, old in zip(cases(), base, strict=True):
+                    new = run_case(case, ulps)
+                    moved_steps += new["steps"] != old["steps"]
+                    for q in QUANTITIES:
+                        rel = relative_change(old[q], new[q])
+                        changes[q].append(rel)
+                        if rel >= worst[q][0]:
+                            worst[q] = (rel, case)
+        print(f"{kind}, {len(runs)} x {len(base)} runs: {moved_steps} changed their number "
+              "of steps")
+        for q, (rel, case) in worst.items():
+            print(f"  {q:24s} median {np.median(changes[q]):.2e}  worst {rel:.3e}  {case}")
+
+
 def main() -> None:
-    """Command line: --write (from the old main), --check (today's code), --child (internal)."""
+    """Command line: --write (from the old main), --check (today's code), --sensitivity
+    (today's code, 1 ulp apart), --child (internal)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true")
     ap.add_argument("--check", action="store_true")
+    ap.add_argument("--sensitivity", action="store_true")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--baseline-child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -132,6 +198,8 @@ def main() -> None:
         write_from_baseline()
     elif args.check:
         check()
+    elif args.sensitivity:
+        sensitivity()
     else:
         ap.error("use --write or --check")
 
