@@ -2,6 +2,8 @@
 
     python tools/impact_golden.py --write   # the cases on the main before issue 14's speed
                                             # work, into tests/golden/impacts_before_speedup.json
+    python tools/impact_golden.py --write --ref REF --reason TEXT  # ... on another commit:
+                                            # a deliberate change of results, recorded
     python tools/impact_golden.py --check   # the cases on today's code: the worst changes
     python tools/impact_golden.py --sensitivity  # today's code against itself with the
                                             # ball's speed moved by 1 ulp either way
@@ -127,31 +129,42 @@ def run_all() -> list[dict[str, Any]]:
     return [{"case": c, "result": run_case(c)} for c in cases()]
 
 
-def write_from_baseline() -> None:
-    """Run the cases against the old main (a child process) and write the golden file."""
+def write_from_baseline(ref: str | None = None, reason: str | None = None) -> None:
+    """Run the cases against a git ref (a child process; the old main unless given) and
+    write the golden file, its history carried over with this write and its reason."""
     sys.path.insert(0, str(REPO / "bench"))
     from baseline import BASELINE_REF, baseline_tree, run_child
 
-    rows = run_child(__file__, ["--child"], baseline_tree())["rows"]
+    ref = ref or BASELINE_REF
+    if ref != BASELINE_REF and not reason:
+        raise SystemExit("impact_golden: --ref other than the old main needs --reason TEXT")
+    rows = run_child(__file__, ["--child"], baseline_tree(ref))["rows"]
+    history = json.loads(GOLDEN.read_text()).get("history", []) if GOLDEN.exists() else []
+    history.append({"ref": ref, "reason": reason or "the main before issue 14's speed work"})
     GOLDEN.write_text(json.dumps({
-        "about": "bat and wall impacts computed by the main before issue 14's speed work "
-                 f"({BASELINE_REF}); written by tools/impact_golden.py --write",
-        "baseline_ref": BASELINE_REF, "rows": rows}, indent=1) + "\n")
-    print(f"wrote {len(rows)} cases to {GOLDEN.relative_to(REPO)}")
+        "about": f"bat and wall impacts computed by {ref}, the reference issue 14's speed "
+                 "work is held to; written by tools/impact_golden.py --write (history: "
+                 "why each write moved it)",
+        "baseline_ref": ref, "history": history, "rows": rows}, indent=1) + "\n")
+    print(f"wrote {len(rows)} cases from {ref} to {GOLDEN.relative_to(REPO)}")
 
 
 def check() -> None:
     """Run the cases on today's code and print the worst relative change per quantity."""
     rows = json.loads(GOLDEN.read_text())["rows"]
     worst = dict.fromkeys(QUANTITIES, (0.0, None))
+    changes: dict[str, list[float]] = {q: [] for q in QUANTITIES}
     for row in rows:
         new = run_case(row["case"])
         for q in QUANTITIES:
             rel = relative_change(row["result"][q], new[q])
+            changes[q].append(rel)
             if rel >= worst[q][0]:
                 worst[q] = (rel, row["case"])
+    moved = sum(c > 0.0 for c in changes["steps"])
+    print(f"{len(rows)} cases, {moved} with another number of steps")
     for q, (rel, case) in worst.items():
-        print(f"  {q:24s} worst relative change {rel:.3e}  {case}")
+        print(f"  {q:24s} median {np.median(changes[q]):.2e}  worst {rel:.3e}  {case}")
 
 
 def sensitivity() -> None:
@@ -187,6 +200,8 @@ def main() -> None:
     (today's code, 1 ulp apart), --child (internal)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true")
+    ap.add_argument("--ref", help="with --write: the git ref to compute the cases on")
+    ap.add_argument("--reason", help="with --write --ref: why the reference moves")
     ap.add_argument("--check", action="store_true")
     ap.add_argument("--sensitivity", action="store_true")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
@@ -195,7 +210,7 @@ def main() -> None:
     if args.child:
         print(json.dumps({"rows": run_all()}))
     elif args.write:
-        write_from_baseline()
+        write_from_baseline(args.ref, args.reason)
     elif args.check:
         check()
     elif args.sensitivity:
