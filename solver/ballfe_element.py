@@ -77,6 +77,16 @@ N_OUT = 15
 N_STATE = 8
 N_GEO = 16  # element_update's scratch: r, z, vr, vz of the four nodes
 CHUNK = 32  # elements per chunk of the element loop (8 AVX2 vectors of 4)
+# An element counts as compressed (bulk viscosity on, and its linear term c_lin c in the
+# stable step) only when -tr D exceeds SQUEEZE_MIN c / L, c / L the element's inverse
+# transit time (~6e5 1/s on the default mesh). In flight and after separation the node
+# velocities differ by round-off alone, so tr D is ~1e-15 c / L with a random sign; with
+# the bare test tr D < 0 that sign switched c_lin c = 0.06 c into the element's step, the
+# global step dropped by ~6 % at random, and results moved by ~1e-5 (hit speed) for a 1-ulp
+# change of the mesh. 1e-9 c / L (~6e-4 1/s) is 1e6 above that round-off and 1e6 below any
+# strain rate of a contact (v / R ~ 800 1/s at 30 m/s); the q it switches on at the
+# threshold is 1e-9 c_lin rho c^2, nothing against the stresses.
+SQUEEZE_MIN = 1e-9
 LOG_RANGE = 2.0**7.5  # log_and_iso is exact to round-off for J in [1/LOG_RANGE, LOG_RANGE]
 _LN2 = math.log(2.0)
 
@@ -349,9 +359,10 @@ def element_update(
             rho = rho0 / jac
             cwave = math.sqrt(modulus / rho)
             length = 1.0 / math.sqrt(bb)
-            # Compression only (tr D < 0); a sound element has a2 > 0, so lq is real there.
+            # Compression only; a sound element has a2 > 0, so lq is real there. "Compressed"
+            # means -tr D above SQUEEZE_MIN c / L, not tr D < 0: see SQUEEZE_MIN.
             lq = math.sqrt(0.5 * abs(a2))
-            squeezed = trace < 0.0
+            squeezed = -trace * length > SQUEEZE_MIN * cwave
             tau_q = jac * rho * lq * (c_quad * lq * trace * trace - c_lin * cwave * trace) \
                 if squeezed else 0.0
             qb = c_lin * cwave - c_quad * lq * trace if squeezed else 0.0
