@@ -139,8 +139,12 @@ def write_from_baseline(ref: str | None = None, reason: str | None = None) -> No
     if ref != BASELINE_REF and not reason:
         raise SystemExit("impact_golden: --ref other than the old main needs --reason TEXT")
     rows = run_child(__file__, ["--child"], baseline_tree(ref))["rows"]
-    history = json.loads(GOLDEN.read_text()).get("history", []) if GOLDEN.exists() else []
-    history.append({"ref": ref, "reason": reason or "the main before issue 14's speed work"})
+    first = {"ref": BASELINE_REF, "reason": "the main before issue 14's speed work"}
+    history = json.loads(GOLDEN.read_text()).get("history", [first]) if GOLDEN.exists() else []
+    if ref != BASELINE_REF:
+        history.append({"ref": ref, "reason": reason})
+    elif not history:
+        history.append(first)
     GOLDEN.write_text(json.dumps({
         "about": f"bat and wall impacts computed by {ref}, the reference issue 14's speed "
                  "work is held to; written by tools/impact_golden.py --write (history: "
