@@ -46,6 +46,13 @@ I_W_DAMP = 14  # dissipated by the target's modal damping (J)
 N_INFO = 15
 
 TWO_PI = 2.0 * math.pi
+# The step drops (to 0.95 of the limit) only when the elements' limit falls below it by more
+# than this fraction. In flight the ball only translates, and the limit there is the one
+# the first step was set from (dt0) to round-off, above or below it at random: with the bare
+# test limit < dt that round-off cut the step by 5 % at a random step of the flight. 1e-9 is
+# 1e6 above that round-off, and 1e-9 of a step over the limit is nothing against the
+# stability margin the limit keeps (1 - tssfac, 15 %).
+STEP_SLACK = 1e-9
 
 
 @numba.njit(cache=True, nogil=True)
@@ -292,8 +299,9 @@ def run_impact(
         w_visc += TWO_PI * visc
 
         # Step down at once when the mesh gets stiffer; creep back up when it relaxes.
+        # "Stiffer" means the limit below dt by more than STEP_SLACK: see STEP_SLACK.
         limit = tssfac * dt_stable
-        if limit < dt:
+        if limit < dt * (1.0 - STEP_SLACK):
             dt = 0.95 * limit
         elif dt < dt0 and limit > 1.2 * dt:
             dt = min(dt0, 1.05 * dt)
