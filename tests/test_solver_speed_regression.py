@@ -2,10 +2,10 @@
 
 tests/golden/impacts_before_speedup.json was written by tools/impact_golden.py --write from
 the old main (bat and wall impacts over bats, locations, speeds and meshes), and rewritten
-once, from the commit that kept round-off from switching bulk viscosity into the stable
-step (its "history" says why and by how much). Before that fix a 1-ulp change of the mesh
-moved hit speed by up to 1e-5 and the steps by 1.5 %, so no reordering could be held to
-1e-6; after it, by 1e-14 and no step. Reordered or
+twice, from the commits that kept round-off from switching bulk viscosity into the stable
+step and from cutting the step (its "history" says why and by how much). Before those, a
+1-ulp change of the mesh moved hit speed by up to 1e-5 and the steps by 1.5 %, so no
+reordering could be held to 1e-6; after them, by 1e-13 and no step. Reordered or
 fused floating-point work and a different (banded) eigen-solver move results only by
 round-off amplified through the run, so everything is held to 1e-6 relative: the issue's
 bound for hit speed and omega, and it holds for the impulse, peak force, pivot reaction and
