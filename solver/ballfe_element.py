@@ -52,7 +52,8 @@ R_VOL = 7  # reference volume per radian, area times R_RC (m^3)
 R_AREA = 8  # reference area (m^2)
 R_KHG = 9  # hourglass stiffness (N/m per radian)
 R_CHG = 10  # hourglass viscosity (N s/m per radian)
-N_REF = 11
+R_INV_RC = 11  # 1 / R_RC (1/m): a product in the loop, not a division
+N_REF = 12
 
 
 # Fields of element_update's per-element output `out` (N_OUT): what the scatter needs.
@@ -89,6 +90,7 @@ CHUNK = 32  # elements per chunk of the element loop (8 AVX2 vectors of 4)
 SQUEEZE_MIN = 1e-9
 LOG_RANGE = 2.0**7.5  # log_and_iso is exact to round-off for J in [1/LOG_RANGE, LOG_RANGE]
 _LN2 = math.log(2.0)
+_THIRD = 1.0 / 3.0
 
 
 def n_chunks(n_elements: int) -> int:
@@ -217,6 +219,8 @@ def element_update(
     c_quad = par[P_BULK_QUAD]
     jac_min = par[P_JAC_MIN]
     modulus = k_bulk + 4.0 / 3.0 * g0
+    # c^2 = M / rho = M J / rho0: no division per element.
+    c2_per_j = modulus / rho0
     decay, phi = maxwell_coefficients(beta, dt_prev)
     # Per chunk of CHUNK elements: the gather first, then the arithmetic over unit-stride
     # rows whose offsets are compile-time multiples of CHUNK, so that LLVM proves the rows
@@ -270,6 +274,7 @@ def element_update(
             bz0 = rf[R_B0Z0 * CHUNK + j]
             bz1 = rf[R_B0Z1 * CHUNK + j]
             r_ref = rf[R_RC * CHUNK + j]
+            inv_r_ref = rf[R_INV_RC * CHUNK + j]
             r02 = r0 - r2
             r13 = r1 - r3
             z02 = z0 - z2
@@ -279,8 +284,12 @@ def element_update(
             f_zr = br0 * z02 + br1 * z13
             f_zz = bz0 * z02 + bz1 * z13
             rc = 0.25 * (r0 + r1 + r2 + r3)
-            f_tt = rc / r_ref
+            # Five divisions per element in all (1/rc, 1/det2, 1/a2, log_and_iso's and the
+            # step's): every other quotient is a product with one of them.
+            inv_rc = 1.0 / rc
+            f_tt = rc * inv_r_ref
             det2 = f_rr * f_zz - f_rz * f_zr
+            inv_det = 1.0 / det2
             jac = det2 * f_tt
             # NaN fails every comparison, so a non-finite element is degenerate too.
             sound = (cmin > jac_min * rf[R_AREA * CHUNK + j]) and (jac >= 1.0 / LOG_RANGE) and (
@@ -292,11 +301,12 @@ def element_update(
             c_zz = f_rz * f_rz + f_zz * f_zz
             c_rz = f_rr * f_rz + f_zr * f_zz
             c_tt = f_tt * f_tt
-            inv2 = 1.0 / (det2 * det2)
+            inv2 = inv_det * inv_det
             ci_rr = c_zz * inv2
             ci_zz = c_rr * inv2
             ci_rz = -c_rz * inv2
-            ci_tt = 1.0 / c_tt
+            inv_f_tt = r_ref * inv_rc
+            ci_tt = inv_f_tt * inv_f_tt
 
             # Maxwell arm on the isochoric Green strain Cbar/2.
             cb_rr = iso * c_rr
@@ -344,9 +354,9 @@ def element_update(
             fd_rz = bz0 * dr02 + bz1 * dr13
             fd_zr = br0 * dz02 + br1 * dz13
             fd_zz = bz0 * dz02 + bz1 * dz13
-            trace = (fd_rr * f_zz - fd_rz * f_zr - fd_zr * f_rz + fd_zz * f_rr) / det2 + 0.25 * (
+            trace = (fd_rr * f_zz - fd_rz * f_zr - fd_zr * f_rz + fd_zz * f_rr) * inv_det + 0.25 * (
                 vr0 + vr1 + vr2 + vr3
-            ) / rc
+            ) * inv_rc
 
             # Current geometry: stable step and bulk viscosity length.
             a2 = (r2 - r0) * (z3 - z1) - (r3 - r1) * (z2 - z0)
@@ -355,22 +365,22 @@ def element_update(
             cr1 = (z2 - z0) * inv
             cz0 = (r3 - r1) * inv
             cz1 = (r0 - r2) * inv
-            bb = 2.0 * (cr0 * cr0 + cr1 * cr1 + cz0 * cz0 + cz1 * cz1) + 0.25 / (rc * rc)
-            rho = rho0 / jac
-            cwave = math.sqrt(modulus / rho)
-            length = 1.0 / math.sqrt(bb)
+            bb = 2.0 * (cr0 * cr0 + cr1 * cr1 + cz0 * cz0 + cz1 * cz1) + 0.25 * (inv_rc * inv_rc)
+            cwave = math.sqrt(c2_per_j * jac)
+            inv_length = math.sqrt(bb)
             # Compression only; a sound element has a2 > 0, so lq is real there. "Compressed"
             # means -tr D above SQUEEZE_MIN c / L, not tr D < 0: see SQUEEZE_MIN.
             lq = math.sqrt(0.5 * abs(a2))
-            squeezed = -trace * length > SQUEEZE_MIN * cwave
-            tau_q = jac * rho * lq * (c_quad * lq * trace * trace - c_lin * cwave * trace) \
+            squeezed = -trace > SQUEEZE_MIN * cwave * inv_length
+            # J rho = rho0.
+            tau_q = rho0 * lq * (c_quad * lq * trace * trace - c_lin * cwave * trace) \
                 if squeezed else 0.0
             qb = c_lin * cwave - c_quad * lq * trace if squeezed else 0.0
-            o[O_DT * CHUNK + j] = length / (qb + math.sqrt(qb * qb + cwave * cwave))
+            o[O_DT * CHUNK + j] = 1.0 / (inv_length * (qb + math.sqrt(qb * qb + cwave * cwave)))
 
             # Second Piola-Kirchhoff stress S = S_vol + S_relaxed + S_arm (+ S_q for the force).
-            tr_c3 = (c_rr + c_zz + c_tt) / 3.0
-            hc3 = (h_rr * c_rr + h_zz * c_zz + h_tt * c_tt + 2.0 * h_rz * c_rz) / 3.0
+            tr_c3 = (c_rr + c_zz + c_tt) * _THIRD
+            hc3 = (h_rr * c_rr + h_zz * c_zz + h_tt * c_tt + 2.0 * h_rz * c_rz) * _THIRD
             a_eq = ginf * iso
             a_arm = 2.0 * g1 * iso
             vol = k_bulk * ln_j - tau_q
@@ -383,7 +393,7 @@ def element_update(
             p_rz = f_rr * s_rz + f_rz * s_zz
             p_zr = f_zr * s_rr + f_zz * s_rz
             p_zz = f_zr * s_rz + f_zz * s_zz
-            o[O_HOOP * CHUNK + j] = 0.25 * v0 * f_tt * s_tt / r_ref
+            o[O_HOOP * CHUNK + j] = 0.25 * v0 * f_tt * s_tt * inv_r_ref
             o[O_FR0 * CHUNK + j] = v0 * (p_rr * br0 + p_rz * bz0)
             o[O_FR1 * CHUNK + j] = v0 * (p_rr * br1 + p_rz * bz1)
             o[O_FZ0 * CHUNK + j] = v0 * (p_zr * br0 + p_zz * bz0)
@@ -392,7 +402,7 @@ def element_update(
             sq_rr = -tau_q * ci_rr
             sq_zz = -tau_q * ci_zz
             sq_rz = -tau_q * ci_rz
-            o[O_QHOOP * CHUNK + j] = -0.25 * v0 * f_tt * tau_q * ci_tt / r_ref
+            o[O_QHOOP * CHUNK + j] = -0.25 * v0 * f_tt * tau_q * ci_tt * inv_r_ref
             o[O_QR0 * CHUNK + j] = v0 * ((f_rr * sq_rr + f_rz * sq_rz) * br0
                                   + (f_rr * sq_rz + f_rz * sq_zz) * bz0)
             o[O_QR1 * CHUNK + j] = v0 * ((f_rr * sq_rr + f_rz * sq_rz) * br1
