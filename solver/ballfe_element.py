@@ -185,7 +185,13 @@ def log_and_iso(jac: float) -> tuple[float, float]:
 
 # error_model="numpy": IEEE division (no zero check that would branch out of the loop); a
 # zero divisor only arises in a degenerate element, which `sound` rejects.
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+# FAST: contraction into FMAs, reassociation, reciprocals and no signed zeros, which move a
+# result by round-off (the guarded impacts by <= 1e-14: tests/test_solver_speed_regression);
+# not nnan/ninf, for `sound` relies on NaN failing every comparison.
+FAST = {"contract", "arcp", "nsz", "reassoc"}
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FAST)
 def element_update(
     xr: np.ndarray,
     xz: np.ndarray,
