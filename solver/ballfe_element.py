@@ -404,19 +404,14 @@ def element_update(
             o[O_FR1 * CHUNK + j] = v0 * (p_rr * br1 + p_rz * bz1)
             o[O_FZ0 * CHUNK + j] = v0 * (p_zr * br0 + p_zz * bz0)
             o[O_FZ1 * CHUNK + j] = v0 * (p_zr * br1 + p_zz * bz1)
-            # The bulk-viscosity part alone, S_q = -tau_q C^-1, for the ledger.
-            sq_rr = -tau_q * ci_rr
-            sq_zz = -tau_q * ci_zz
-            sq_rz = -tau_q * ci_rz
-            o[O_QHOOP * CHUNK + j] = -0.25 * v0 * f_tt * tau_q * ci_tt * inv_r_ref
-            o[O_QR0 * CHUNK + j] = v0 * ((f_rr * sq_rr + f_rz * sq_rz) * br0
-                                  + (f_rr * sq_rz + f_rz * sq_zz) * bz0)
-            o[O_QR1 * CHUNK + j] = v0 * ((f_rr * sq_rr + f_rz * sq_rz) * br1
-                                  + (f_rr * sq_rz + f_rz * sq_zz) * bz1)
-            o[O_QZ0 * CHUNK + j] = v0 * ((f_zr * sq_rr + f_zz * sq_rz) * br0
-                                  + (f_zr * sq_rz + f_zz * sq_zz) * bz0)
-            o[O_QZ1 * CHUNK + j] = v0 * ((f_zr * sq_rr + f_zz * sq_rz) * br1
-                                  + (f_zr * sq_rz + f_zz * sq_zz) * bz1)
+            # The bulk-viscosity part alone, for the ledger: S_q = -tau_q C^-1, so P_q = F S_q
+            # = -tau_q F^-T and its hoop part -tau_q / F_tt.
+            wq = -v0 * tau_q * inv_det
+            o[O_QHOOP * CHUNK + j] = -0.25 * v0 * tau_q * inv_rc
+            o[O_QR0 * CHUNK + j] = wq * (f_zz * br0 - f_zr * bz0)
+            o[O_QR1 * CHUNK + j] = wq * (f_zz * br1 - f_zr * bz1)
+            o[O_QZ0 * CHUNK + j] = wq * (f_rr * bz0 - f_rz * br0)
+            o[O_QZ1 * CHUNK + j] = wq * (f_rr * bz1 - f_rz * br1)
 
             # Flanagan-Belytschko hourglass on the reference gamma vectors.
             g_0 = rf[R_G0 * CHUNK + j]
