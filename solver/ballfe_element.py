@@ -130,7 +130,8 @@ def log_and_iso(jac: float) -> tuple[float, float]:
     here. J is scaled into [2^-1/2, 2^1/2] by 16, 4 and 2 (branch-free selects); there ln m =
     2 atanh(u), u = (m - 1)/(m + 1), |u| <= 0.172, by its series to u^23 (next term < 1e-18),
     and m^(-2/3) = exp(-2/3 ln m), |argument| <= 0.232, by Taylor to the 13th power (next
-    term < 2e-20). Both agree with libm to a few ulp (tests/test_solver_ballfe.py).
+    term < 2e-20), both evaluated by Estrin's scheme. Both agree with libm to a few ulp
+    (tests/test_solver_ballfe.py).
     """
     m = jac
     k = 0.0
@@ -151,35 +152,25 @@ def log_and_iso(jac: float) -> tuple[float, float]:
     k = k + 1.0 if big else (k - 1.0 if small else k)
     iso = iso * 0.6299605249474366 if big else (iso * 1.5874010519681994 if small else iso)
     u = (m - 1.0) / (m + 1.0)
+    # Both series by Estrin's scheme (powers u^2, u^4, u^8 and pairs of terms), not Horner's:
+    # a dependency chain of 4-5 products instead of 12-14 serial FMAs, which the out-of-order
+    # core could not hide over an element update of ~450 vector instructions.
     u2 = u * u
-    p = 1.0 / 23.0
-    p = p * u2 + 1.0 / 21.0
-    p = p * u2 + 1.0 / 19.0
-    p = p * u2 + 1.0 / 17.0
-    p = p * u2 + 1.0 / 15.0
-    p = p * u2 + 1.0 / 13.0
-    p = p * u2 + 1.0 / 11.0
-    p = p * u2 + 1.0 / 9.0
-    p = p * u2 + 1.0 / 7.0
-    p = p * u2 + 1.0 / 5.0
-    p = p * u2 + 1.0 / 3.0
-    p = p * u2 + 1.0
+    u4 = u2 * u2
+    u8 = u4 * u4
+    p = ((1.0 + 1.0 / 3.0 * u2) + (1.0 / 5.0 + 1.0 / 7.0 * u2) * u4) \
+        + ((1.0 / 9.0 + 1.0 / 11.0 * u2) + (1.0 / 13.0 + 1.0 / 15.0 * u2) * u4) * u8 \
+        + ((1.0 / 17.0 + 1.0 / 19.0 * u2) + (1.0 / 21.0 + 1.0 / 23.0 * u2) * u4) * (u8 * u8)
     ln_m = 2.0 * u * p
     y = -2.0 / 3.0 * ln_m
-    e = 1.0 / 6227020800.0  # 1/13!
-    e = e * y + 1.0 / 479001600.0
-    e = e * y + 1.0 / 39916800.0
-    e = e * y + 1.0 / 3628800.0
-    e = e * y + 1.0 / 362880.0
-    e = e * y + 1.0 / 40320.0
-    e = e * y + 1.0 / 5040.0
-    e = e * y + 1.0 / 720.0
-    e = e * y + 1.0 / 120.0
-    e = e * y + 1.0 / 24.0
-    e = e * y + 1.0 / 6.0
-    e = e * y + 0.5
-    e = e * y + 1.0
-    e = e * y + 1.0
+    y2 = y * y
+    y4 = y2 * y2
+    y8 = y4 * y4
+    # e^y = sum y^k / k!, k = 0 ... 13 (1/13! = 1/6227020800).
+    e = ((1.0 + y) + (0.5 + 1.0 / 6.0 * y) * y2) \
+        + ((1.0 / 24.0 + 1.0 / 120.0 * y) + (1.0 / 720.0 + 1.0 / 5040.0 * y) * y2) * y4 \
+        + (((1.0 / 40320.0 + 1.0 / 362880.0 * y) + (1.0 / 3628800.0 + 1.0 / 39916800.0 * y) * y2)
+           + (1.0 / 479001600.0 + 1.0 / 6227020800.0 * y) * y4) * y8
     return k * _LN2 + ln_m, iso * e
 
 
