@@ -420,7 +420,7 @@ def element_update(
             o[O_OK * CHUNK + j] = 1.0 if sound else 0.0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def element_scatter(
     n_elements: int, conn: np.ndarray, ref: np.ndarray, out: np.ndarray, f: np.ndarray
 ) -> tuple[int, float, float]:
@@ -470,7 +470,7 @@ def element_scatter(
     return -1, dt_min, visc
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def ledger_powers(
     n_elements: int, conn: np.ndarray, ref: np.ndarray, out: np.ndarray, vr: np.ndarray,
     vz: np.ndarray,
@@ -544,7 +544,7 @@ def element_forces(
     return bad, dt_min, visc
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def stored_energy(
     x: np.ndarray, conn: np.ndarray, ref: np.ndarray, hist: np.ndarray, par: np.ndarray
 ) -> float:

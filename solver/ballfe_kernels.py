@@ -17,7 +17,7 @@ import math
 import numba
 import numpy as np
 
-from .ballfe_element import element_scatter, element_update, ledger_powers
+from .ballfe_element import FAST, element_scatter, element_update, ledger_powers
 
 # Indices into the control vector `ctl` (float64).
 C_DT0 = 0  # largest (initial) time step (s)
@@ -55,7 +55,7 @@ TWO_PI = 2.0 * math.pi
 STEP_SLACK = 1e-9
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def modal_coefficients(
     omega: np.ndarray, zeta: np.ndarray, h: float, c: np.ndarray, s: np.ndarray,
     c2: np.ndarray, c22: np.ndarray, k21: np.ndarray
@@ -99,7 +99,7 @@ def modal_coefficients(
         k21[k] = -wk * wk * s[k]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def modal_advance(
     omega: np.ndarray,
     phi: np.ndarray,
@@ -128,7 +128,7 @@ def modal_advance(
     return w, wd
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def damped_energy(omega: np.ndarray, zeta: np.ndarray, phi: np.ndarray, q: np.ndarray,
                   qd: np.ndarray, force: float) -> float:
     """Sum over damped modes of their energy minus the force's potential g q (J).
@@ -144,7 +144,7 @@ def damped_energy(omega: np.ndarray, zeta: np.ndarray, phi: np.ndarray, q: np.nd
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def penalty_contact(
     xz: np.ndarray, surf: np.ndarray, kpen: np.ndarray, w: float, fz: np.ndarray
 ) -> tuple[float, float]:
@@ -165,7 +165,7 @@ def penalty_contact(
     return TWO_PI * total, TWO_PI * energy
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def _record(
     step: int,
     stride: int,
@@ -200,7 +200,7 @@ def _record(
     return count + 1, stride
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def run_impact(
     x: np.ndarray,
     v: np.ndarray,

@@ -235,3 +235,20 @@ def test_log_and_iso_match_libm() -> None:
         ln_j, iso = both(float(j))
         assert abs(ln_j - math.log(j)) <= 9e-16 * max(abs(math.log(j)), 1.0)
         assert iso == pytest.approx(j ** (-2.0 / 3.0), rel=9e-16)
+
+
+@pytest.mark.parametrize("bad_value", [math.nan, math.inf])
+def test_non_finite_node_makes_its_element_degenerate(bad_value: float) -> None:
+    # A node at NaN or inf must report the first element that holds it, not pass as sound:
+    # the soundness test relies on NaN failing every comparison (the reason the kernels'
+    # fastmath, ballfe_element.FAST, leaves out nnan and ninf).
+    mesh = ball_mesh(TRADITIONAL.radius_m, "coarse")
+    par = setup.material_vector(TRADITIONAL, mesh, 0.06, 2.25, 0.02)
+    x = np.array(mesh.nodes)
+    ref = setup.reference_data(x, mesh.elements, par, 0.05, 0.02)
+    cbar, hist = setup.fresh_state(mesh.n_elements)
+    node = int(mesh.elements[mesh.n_elements // 2, 2])
+    x[node, 1] = bad_value
+    bad, _, _ = el.element_forces(x, np.zeros_like(x), 0.0, mesh.elements, ref, cbar, hist,
+                                  par, np.zeros_like(x))
+    assert bad == int(np.flatnonzero((mesh.elements == node).any(axis=1))[0])
