@@ -195,7 +195,8 @@ def element_update(
     par: np.ndarray,
     geo: np.ndarray,
     out: np.ndarray,
-) -> None:
+    n_elements: int,
+) -> tuple[float, float, float, float]:
     """Advance every element's state to x^n and write what its nodes get into out.
 
     Struct-of-arrays so that the loop vectorises (no call, no branch that leaves it, no
@@ -204,7 +205,14 @@ def element_update(
     CHUNK (see chunked; the last padded with copies of element 0): conn (nc CHUNK, 4) int32;
     ref (nc, N_REF CHUNK); state (nc, N_STATE CHUNK) the previous Cbar and Maxwell arm strain
     h (-), updated in place; geo (N_GEO CHUNK,) scratch; out (nc, N_OUT CHUNK) overwritten,
-    row k of a chunk at k CHUNK (O_*). element_scatter gathers the nodes.
+    row k of a chunk at k CHUNK (O_*). element_scatter gathers the nodes. n_elements: the
+    real ones (the rest pad the last chunk).
+
+    Returns the ledger's powers (W/rad) of the applied hourglass and bulk-viscosity forces at
+    the node velocities v^(n-1/2): (hourglass, bulk) of the new forces F^n, then (hourglass,
+    bulk) of the forces F^(n-1) that out held on entry (zeros before the first step). The
+    time loop books F^n's work over its step at the mean of v^(n-1/2) and v^(n+1/2), the
+    second pair coming from the next call: so the ledger reads the nodes only here.
     """
     k_bulk = par[P_K]
     g0 = par[P_G0]
@@ -219,6 +227,10 @@ def element_update(
     # c^2 = M / rho = M J / rho0: no division per element.
     c2_per_j = modulus / rho0
     decay, phi = maxwell_coefficients(beta, dt_prev)
+    new_hg = 0.0
+    new_q = 0.0
+    old_hg = 0.0
+    old_q = 0.0
     # Per chunk of CHUNK elements: the gather first, then the arithmetic over unit-stride
     # rows whose offsets are compile-time multiples of CHUNK, so that LLVM proves the rows
     # apart and vectorises with no run-time alias checks; indirect loads in that loop would
@@ -395,6 +407,26 @@ def element_update(
             o[O_FR1 * CHUNK + j] = v0 * (p_rr * br1 + p_rz * bz1)
             o[O_FZ0 * CHUNK + j] = v0 * (p_zr * br0 + p_zz * bz0)
             o[O_FZ1 * CHUNK + j] = v0 * (p_zr * br1 + p_zz * bz1)
+            # The ledger's powers at v^(n-1/2). F^(n-1)'s from what out still holds; F^n's
+            # bulk part is V0 tau_q tr D (the q forces below are V0 tau_q F^-T b0 and
+            # V0 tau_q / (4 rc): their power is V0 tau_q tr(dF/dt F^-1)).
+            real = 1.0 if base + j < n_elements else 0.0
+            g_0 = rf[R_G0 * CHUNK + j]
+            g_1 = rf[R_G1 * CHUNK + j]
+            g_2 = 0.5 - g_0
+            g_3 = -0.5 - g_1
+            gv_r = g_0 * vr0 + g_1 * vr1 + g_2 * vr2 + g_3 * vr3
+            gv_z = g_0 * vz0 + g_1 * vz1 + g_2 * vz2 + g_3 * vz3
+            q_hoop = o[O_QHOOP * CHUNK + j]
+            q_r0 = o[O_QR0 * CHUNK + j]
+            q_r1 = o[O_QR1 * CHUNK + j]
+            old_q -= real * ((q_r0 + q_hoop) * vr0 + (q_r1 + q_hoop) * vr1
+                             + (q_hoop - q_r0) * vr2 + (q_hoop - q_r1) * vr3
+                             + o[O_QZ0 * CHUNK + j] * (vz0 - vz2)
+                             + o[O_QZ1 * CHUNK + j] * (vz1 - vz3))
+            old_hg -= real * (o[O_HGR * CHUNK + j] * gv_r + o[O_HGZ * CHUNK + j] * gv_z)
+            new_q += real * v0 * tau_q * trace
+
             # The bulk-viscosity part alone, for the ledger: S_q = -tau_q C^-1, so P_q = F S_q
             # = -tau_q F^-T and its hoop part -tau_q / F_tt.
             wq = -v0 * tau_q * inv_det
@@ -405,19 +437,15 @@ def element_update(
             o[O_QZ1 * CHUNK + j] = wq * (f_rr * bz1 - f_rz * br1)
 
             # Flanagan-Belytschko hourglass on the reference gamma vectors.
-            g_0 = rf[R_G0 * CHUNK + j]
-            g_1 = rf[R_G1 * CHUNK + j]
-            g_2 = 0.5 - g_0
-            g_3 = -0.5 - g_1
             k_h = rf[R_KHG * CHUNK + j]
             c_h = rf[R_CHG * CHUNK + j]
-            o[O_HGR * CHUNK + j] = k_h * (g_0 * r0 + g_1 * r1 + g_2 * r2 + g_3 * r3) + c_h * (
-                g_0 * vr0 + g_1 * vr1 + g_2 * vr2 + g_3 * vr3
-            )
-            o[O_HGZ * CHUNK + j] = k_h * (g_0 * z0 + g_1 * z1 + g_2 * z2 + g_3 * z3) + c_h * (
-                g_0 * vz0 + g_1 * vz1 + g_2 * vz2 + g_3 * vz3
-            )
+            hg_r = k_h * (g_0 * r0 + g_1 * r1 + g_2 * r2 + g_3 * r3) + c_h * gv_r
+            hg_z = k_h * (g_0 * z0 + g_1 * z1 + g_2 * z2 + g_3 * z3) + c_h * gv_z
+            o[O_HGR * CHUNK + j] = hg_r
+            o[O_HGZ * CHUNK + j] = hg_z
+            new_hg -= real * (hg_r * gv_r + hg_z * gv_z)
             o[O_OK * CHUNK + j] = 1.0 if sound else 0.0
+    return new_hg, new_q, old_hg, old_q
 
 
 @numba.njit(cache=True, nogil=True, fastmath=FAST)
@@ -470,39 +498,6 @@ def element_scatter(
     return -1, dt_min, visc
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST)
-def ledger_powers(
-    n_elements: int, conn: np.ndarray, ref: np.ndarray, out: np.ndarray, vr: np.ndarray,
-    vz: np.ndarray,
-) -> tuple[float, float]:
-    """(hourglass, bulk-viscosity) power (W/rad) of the applied element forces at node
-    velocities vr, vz (m/s): the parts of element_scatter's f the ledger books apart."""
-    p_hg = 0.0
-    p_q = 0.0
-    for e in range(n_elements):
-        o = out[e // CHUNK]
-        j = e % CHUNK
-        n0 = conn[e, 0]
-        n1 = conn[e, 1]
-        n2 = conn[e, 2]
-        n3 = conn[e, 3]
-        rf = ref[e // CHUNK]
-        g_0 = rf[R_G0 * CHUNK + j]
-        g_1 = rf[R_G1 * CHUNK + j]
-        g_2 = 0.5 - g_0
-        g_3 = -0.5 - g_1
-        p_hg -= o[O_HGR * CHUNK + j] * (g_0 * vr[n0] + g_1 * vr[n1] + g_2 * vr[n2] + g_3 * vr[n3])
-        p_hg -= o[O_HGZ * CHUNK + j] * (g_0 * vz[n0] + g_1 * vz[n1] + g_2 * vz[n2] + g_3 * vz[n3])
-        qr0 = o[O_QR0 * CHUNK + j]
-        qr1 = o[O_QR1 * CHUNK + j]
-        qz0 = o[O_QZ0 * CHUNK + j]
-        qz1 = o[O_QZ1 * CHUNK + j]
-        qhoop = o[O_QHOOP * CHUNK + j]
-        p_q -= ((qr0 + qhoop) * vr[n0] + (qr1 + qhoop) * vr[n1] + (-qr0 + qhoop) * vr[n2]
-                + (-qr1 + qhoop) * vr[n3] + qz0 * (vz[n0] - vz[n2]) + qz1 * (vz[n1] - vz[n3]))
-    return p_hg, p_q
-
-
 def element_forces(
     x: np.ndarray,
     v: np.ndarray,
@@ -528,12 +523,12 @@ def element_forces(
     ne = conn.shape[0]
     nc = n_chunks(ne)
     state = chunked(np.hstack([cbar, hist]))
-    out = np.empty((nc, N_OUT * CHUNK))
+    out = np.zeros((nc, N_OUT * CHUNK))
     ref_c = chunked(np.ascontiguousarray(ref, dtype=np.float64))
     conn_c = chunked_conn(conn)
     element_update(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
                    np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), dt_prev,
-                   conn_c, ref_c, state, par, np.empty(N_GEO * CHUNK), out)
+                   conn_c, ref_c, state, par, np.empty(N_GEO * CHUNK), out, ne)
     nn = x.shape[0]
     ft = np.empty((2, nn))
     bad, dt_min, visc = element_scatter(ne, conn_c, ref_c, out, ft)

@@ -17,7 +17,7 @@ import math
 import numba
 import numpy as np
 
-from .ballfe_element import FAST, element_scatter, element_update, ledger_powers
+from .ballfe_element import FAST, element_scatter, element_update
 
 # Indices into the control vector `ctl` (float64).
 C_DT0 = 0  # largest (initial) time step (s)
@@ -247,8 +247,14 @@ def run_impact(
     vr = np.ascontiguousarray(v[:, 0])
     vz = np.ascontiguousarray(v[:, 1])
     f = np.zeros((2, nn))
-    vr_n = np.empty(nn)  # v^n, for the ledger's powers
-    vz_n = np.empty(nn)
+    # 1/m, and 0 where r is held (the axis): a product per node and no branch.
+    inv_mr = np.empty(nn)
+    inv_mz = np.empty(nn)
+    for a in range(nn):
+        inv_mz[a] = 1.0 / mass[a]
+        inv_mr[a] = 0.0 if on_axis[a] else inv_mz[a]
+    # element_update's ledger powers read the forces of the step before from out.
+    out[:, :] = 0.0
     ch = np.empty(nm)
     sh = np.empty(nm)
     c2h = np.empty(nm)
@@ -278,6 +284,9 @@ def run_impact(
     w_visc = 0.0
     w_bulk = 0.0
     w_hg = 0.0
+    new_hg = 0.0  # F^n's powers at v^(n-1/2), and that step's dt_avg, for the next step
+    new_q = 0.0
+    avg_booked = 0.0
     dt_used = dt0
     count = 0
     stride = 1
@@ -290,13 +299,19 @@ def run_impact(
     step = 0
     e_contact = 0.0
     while True:
-        element_update(xr, xz, vr, vz, dt_prev, conn, ref, state, par, geo, out)
+        prev_hg, prev_q = new_hg, new_q
+        new_hg, new_q, old_hg, old_q = element_update(xr, xz, vr, vz, dt_prev, conn, ref,
+                                                      state, par, geo, out, n_elements)
         bad, dt_stable, visc = element_scatter(n_elements, conn, ref, out, f)
         if bad >= 0:
             status = 1
             info[I_ELEMENT] = bad
             break
         w_visc += TWO_PI * visc
+        # The last step's hourglass and bulk work: its forces at the mean of the velocities
+        # before and after it (0 before the first step).
+        w_hg -= TWO_PI * 0.5 * (prev_hg + old_hg) * avg_booked
+        w_bulk -= TWO_PI * 0.5 * (prev_q + old_q) * avg_booked
 
         # Step down at once when the mesh gets stiffer; creep back up when it relaxes.
         # "Stiffer" means the limit below dt by more than STEP_SLACK: see STEP_SLACK.
@@ -316,18 +331,14 @@ def run_impact(
         if force > peak:
             peak = force
 
-        # v^n (for the ledger's powers and the end state), momentum and centre of mass.
+        # Accelerations, momentum at v^n and centre of mass.
         mom = 0.0
         zm = 0.0
         for a in range(nn):
-            inv_m = 1.0 / mass[a]
-            ar = 0.0 if on_axis[a] else f[0, a] * inv_m
-            az = f[1, a] * inv_m
-            f[0, a] = ar
+            f[0, a] *= inv_mr[a]
+            az = f[1, a] * inv_mz[a]
             f[1, a] = az
-            vr_n[a] = vr[a] + 0.5 * dt_prev * ar
-            vz_n[a] = vz[a] + 0.5 * dt_prev * az
-            mom += mass[a] * vz_n[a]
+            mom += mass[a] * (vz[a] + 0.5 * dt_prev * az)
             zm += mass[a] * xz[a]
         vcom = mom / m_total
         zcom = zm / m_total
@@ -361,9 +372,7 @@ def run_impact(
             vz[a] += dt_avg * f[1, a]
             xr[a] += dt * vr[a]
             xz[a] += dt * vz[a]
-        p_hg, p_q = ledger_powers(n_elements, conn, ref, out, vr_n, vz_n)
-        w_hg -= TWO_PI * p_hg * dt_avg
-        w_bulk -= TWO_PI * p_q * dt_avg
+        avg_booked = dt_avg
         if dt_avg != avg_last:
             avg_last = dt_avg
             modal_coefficients(omega, zeta, dt_avg, cf, sf, c2f, c22f, k21f)
