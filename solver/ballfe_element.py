@@ -57,22 +57,19 @@ N_REF = 12
 
 
 # Fields of element_update's per-element output `out` (N_OUT): what the scatter needs.
-O_FR0 = 0  # V0 (P b0) of nodes 0 and 1, r and z (N/rad); nodes 2, 3 take the negatives
-O_FR1 = 1
-O_FZ0 = 2
-O_FZ1 = 3
-O_HOOP = 4  # hoop force V0 P_tt / (4 R_c) on every node (N/rad)
-O_HGR = 5  # hourglass force resultants along r and z (N/rad), times gamma_i per node
-O_HGZ = 6
-O_QR0 = 7  # the bulk-viscosity parts of O_FR0 ... O_FZ1 and of O_HOOP (ledger)
-O_QR1 = 8
-O_QZ0 = 9
-O_QZ1 = 10
-O_QHOOP = 11
-O_DT = 12  # element stable step (s)
-O_VISC = 13  # Maxwell-arm dissipation over dt_prev (J/rad)
-O_OK = 14  # 1.0 if the element is sound, 0.0 if degenerate (or J beyond LOG_RANGE)
-N_OUT = 15
+O_NR0 = 0  # applied element force (-internal - hourglass) on nodes 0 ... 3 along r (N/rad)
+O_NZ0 = 4  # ... and along z: the scatter only adds them up
+O_HGR = 8  # hourglass force resultants along r and z (N/rad), times gamma_i per node
+O_HGZ = 9
+O_QR0 = 10  # bulk-viscosity parts of the internal V0 P b0 of nodes 0, 1 (2, 3 the negatives)
+O_QR1 = 11
+O_QZ0 = 12
+O_QZ1 = 13
+O_QHOOP = 14  # ... and of the hoop force V0 P_tt / (4 R_c) on every node (ledger)
+O_DT = 15  # element stable step (s)
+O_VISC = 16  # Maxwell-arm dissipation over dt_prev (J/rad)
+O_OK = 17  # 1.0 if the element is sound, 0.0 if degenerate (or J beyond LOG_RANGE)
+N_OUT = 18
 
 # Fields of the element state `state` (N_STATE): Cbar (RR, ZZ, TT, RZ), then h.
 N_STATE = 8
@@ -402,11 +399,11 @@ def element_update(
             p_rz = f_rr * s_rz + f_rz * s_zz
             p_zr = f_zr * s_rr + f_zz * s_rz
             p_zz = f_zr * s_rz + f_zz * s_zz
-            o[O_HOOP * CHUNK + j] = 0.25 * v0 * f_tt * s_tt * inv_r_ref
-            o[O_FR0 * CHUNK + j] = v0 * (p_rr * br0 + p_rz * bz0)
-            o[O_FR1 * CHUNK + j] = v0 * (p_rr * br1 + p_rz * bz1)
-            o[O_FZ0 * CHUNK + j] = v0 * (p_zr * br0 + p_zz * bz0)
-            o[O_FZ1 * CHUNK + j] = v0 * (p_zr * br1 + p_zz * bz1)
+            hoop = 0.25 * v0 * f_tt * s_tt * inv_r_ref
+            fr0 = v0 * (p_rr * br0 + p_rz * bz0)
+            fr1 = v0 * (p_rr * br1 + p_rz * bz1)
+            fz0 = v0 * (p_zr * br0 + p_zz * bz0)
+            fz1 = v0 * (p_zr * br1 + p_zz * bz1)
             # The ledger's powers at v^(n-1/2). F^(n-1)'s from what out still holds; F^n's
             # bulk part is V0 tau_q tr D (the q forces below are V0 tau_q F^-T b0 and
             # V0 tau_q / (4 rc): their power is V0 tau_q tr(dF/dt F^-1)).
@@ -443,6 +440,15 @@ def element_update(
             hg_z = k_h * (g_0 * z0 + g_1 * z1 + g_2 * z2 + g_3 * z3) + c_h * gv_z
             o[O_HGR * CHUNK + j] = hg_r
             o[O_HGZ * CHUNK + j] = hg_z
+            # What each node gets, here in the vector loop rather than in the scatter.
+            o[(O_NR0 + 0) * CHUNK + j] = -fr0 - hoop - hg_r * g_0
+            o[(O_NR0 + 1) * CHUNK + j] = -fr1 - hoop - hg_r * g_1
+            o[(O_NR0 + 2) * CHUNK + j] = fr0 - hoop - hg_r * g_2
+            o[(O_NR0 + 3) * CHUNK + j] = fr1 - hoop - hg_r * g_3
+            o[(O_NZ0 + 0) * CHUNK + j] = -fz0 - hg_z * g_0
+            o[(O_NZ0 + 1) * CHUNK + j] = -fz1 - hg_z * g_1
+            o[(O_NZ0 + 2) * CHUNK + j] = fz0 - hg_z * g_2
+            o[(O_NZ0 + 3) * CHUNK + j] = fz1 - hg_z * g_3
             new_hg -= real * (hg_r * gv_r + hg_z * gv_z)
             o[O_OK * CHUNK + j] = 1.0 if sound else 0.0
     return new_hg, new_q, old_hg, old_q
@@ -450,51 +456,46 @@ def element_update(
 
 @numba.njit(cache=True, nogil=True, fastmath=FAST)
 def element_scatter(
-    n_elements: int, conn: np.ndarray, ref: np.ndarray, out: np.ndarray, f: np.ndarray
+    n_elements: int, conn: np.ndarray, out: np.ndarray, f: np.ndarray
 ) -> tuple[int, float, float]:
     """Gather element_update's out into the applied element forces f ((2, nn), overwritten).
 
-    The first n_elements of element_update's conn, ref and out (chunked) are real; f is
+    The first n_elements of element_update's conn and out (chunked) are real; f is
     -(internal) - hourglass (N/rad), summed node by node in element order. Returns (first
     degenerate element or -1, smallest element step (s), energy dissipated by the Maxwell
     arms over the step (J/rad)).
     """
-    f[:, :] = 0.0
+    # Soundness, smallest step and dissipation first, over whole rows (vector loops). The
+    # padding copies element 0, so its O_OK and O_DT are element 0's: only O_VISC is masked.
+    ok = 1.0
     dt_min = 1e30
     visc = 0.0
+    for ch in range(out.shape[0]):
+        o = out[ch]
+        for j in range(CHUNK):
+            ok = min(ok, o[O_OK * CHUNK + j])
+            dt_min = min(dt_min, o[O_DT * CHUNK + j])
+            visc += o[O_VISC * CHUNK + j] if ch * CHUNK + j < n_elements else 0.0
+    if ok == 0.0:
+        for e in range(n_elements):
+            if out[e // CHUNK, O_OK * CHUNK + e % CHUNK] == 0.0:
+                return e, dt_min, visc
+    f[:, :] = 0.0
     for e in range(n_elements):
         o = out[e // CHUNK]
         j = e % CHUNK
-        if o[O_OK * CHUNK + j] == 0.0:
-            return e, dt_min, visc
-        visc += o[O_VISC * CHUNK + j]
-        dt_e = o[O_DT * CHUNK + j]
-        if dt_e < dt_min:
-            dt_min = dt_e
         n0 = conn[e, 0]
         n1 = conn[e, 1]
         n2 = conn[e, 2]
         n3 = conn[e, 3]
-        fr0 = o[O_FR0 * CHUNK + j]
-        fr1 = o[O_FR1 * CHUNK + j]
-        fz0 = o[O_FZ0 * CHUNK + j]
-        fz1 = o[O_FZ1 * CHUNK + j]
-        hoop = o[O_HOOP * CHUNK + j]
-        hg_r = o[O_HGR * CHUNK + j]
-        hg_z = o[O_HGZ * CHUNK + j]
-        rf = ref[e // CHUNK]
-        g_0 = rf[R_G0 * CHUNK + j]
-        g_1 = rf[R_G1 * CHUNK + j]
-        g_2 = 0.5 - g_0
-        g_3 = -0.5 - g_1
-        f[0, n0] += -fr0 - hoop - hg_r * g_0
-        f[0, n1] += -fr1 - hoop - hg_r * g_1
-        f[0, n2] += fr0 - hoop - hg_r * g_2
-        f[0, n3] += fr1 - hoop - hg_r * g_3
-        f[1, n0] += -fz0 - hg_z * g_0
-        f[1, n1] += -fz1 - hg_z * g_1
-        f[1, n2] += fz0 - hg_z * g_2
-        f[1, n3] += fz1 - hg_z * g_3
+        f[0, n0] += o[(O_NR0 + 0) * CHUNK + j]
+        f[0, n1] += o[(O_NR0 + 1) * CHUNK + j]
+        f[0, n2] += o[(O_NR0 + 2) * CHUNK + j]
+        f[0, n3] += o[(O_NR0 + 3) * CHUNK + j]
+        f[1, n0] += o[(O_NZ0 + 0) * CHUNK + j]
+        f[1, n1] += o[(O_NZ0 + 1) * CHUNK + j]
+        f[1, n2] += o[(O_NZ0 + 2) * CHUNK + j]
+        f[1, n3] += o[(O_NZ0 + 3) * CHUNK + j]
     return -1, dt_min, visc
 
 
@@ -531,7 +532,7 @@ def element_forces(
                    conn_c, ref_c, state, par, np.empty(N_GEO * CHUNK), out, ne)
     nn = x.shape[0]
     ft = np.empty((2, nn))
-    bad, dt_min, visc = element_scatter(ne, conn_c, ref_c, out, ft)
+    bad, dt_min, visc = element_scatter(ne, conn_c, out, ft)
     flat = unchunked(state, ne, N_STATE)
     cbar[:, :] = flat[:, :4]
     hist[:, :] = flat[:, 4:]

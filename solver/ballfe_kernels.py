@@ -302,7 +302,7 @@ def run_impact(
         prev_hg, prev_q = new_hg, new_q
         new_hg, new_q, old_hg, old_q = element_update(xr, xz, vr, vz, dt_prev, conn, ref,
                                                       state, par, geo, out, n_elements)
-        bad, dt_stable, visc = element_scatter(n_elements, conn, ref, out, f)
+        bad, dt_stable, visc = element_scatter(n_elements, conn, out, f)
         if bad >= 0:
             status = 1
             info[I_ELEMENT] = bad
