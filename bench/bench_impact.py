@@ -94,11 +94,26 @@ def cli_seconds(env: dict[str, str]) -> float:
     return process_seconds(cmd, CLI_RUNS, env=dict(env, NUMBA_NUM_THREADS="1"))
 
 
+def _constant(node: ast.AST) -> bool:
+    """True for arithmetic on literals and module constants (UPPER_CASE names) alone, which
+    the compiler folds (1.0 / 3.0, 1.0 / LOG_RANGE): no flop at run time."""
+    if isinstance(node, ast.Constant):
+        return True
+    if isinstance(node, ast.Name):
+        return node.id.isupper()
+    if isinstance(node, ast.UnaryOp):
+        return _constant(node.operand)
+    if isinstance(node, ast.BinOp):
+        return _constant(node.left) and _constant(node.right)
+    return False
+
+
 def _flops(fn, helpers: dict[str, int] | None = None) -> int:  # noqa: ANN001
     """Arithmetic in fn's innermost loop: + - * / and sqrt as 1 each, helpers at their count.
 
-    Index arithmetic (inside subscripts) and comparisons are not counted; both arms of a
-    conditional expression are (the vector code computes both and selects).
+    Index arithmetic (inside subscripts), arithmetic the compiler folds (on constants alone)
+    and comparisons are not counted; both arms of a conditional expression are (the vector
+    code computes both and selects).
     """
     tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
     loops = [n for n in ast.walk(tree) if isinstance(n, ast.For)]
@@ -107,7 +122,7 @@ def _flops(fn, helpers: dict[str, int] | None = None) -> int:  # noqa: ANN001
                 for n in ast.walk(s.slice)}
     count = 0
     for node in ast.walk(body):
-        if id(node) in in_index:
+        if id(node) in in_index or _constant(node):
             continue
         if isinstance(node, ast.BinOp | ast.AugAssign) and isinstance(
                 node.op, ast.Add | ast.Sub | ast.Mult | ast.Div):
@@ -128,6 +143,40 @@ def element_flops() -> int:
     helpers = {f.__name__: _flops(f.py_func) for f in (
         el.log_and_iso, ve.maxwell_update, ve.maxwell_dissipation_rate)}
     return _flops(el.element_update.py_func, helpers)
+
+
+def element_update_seconds() -> tuple[float, int]:
+    """Median CPU time (s) of one element_update call on the default ball mesh, and its
+    number of elements (today's code only: its signature is not the old main's)."""
+    from solver import ballfe_element as el
+    from solver import ballfe_setup as setup
+    from solver.ballfe import FEOptions
+    from solver.ballmesh import ball_mesh
+
+    ball, opts = load_ball("traditional"), FEOptions()
+    grid = ball_mesh(ball.radius_m, "default")
+    ne = grid.n_elements
+    par = setup.material_vector(ball, grid, opts.bulk_linear, opts.bulk_quadratic,
+                                opts.jacobian_min)
+    x = np.array(grid.nodes)
+    ref = setup.reference_data(x, grid.elements, par, opts.hourglass_stiffness,
+                               opts.hourglass_viscosity)
+    state = el.chunked(np.hstack(setup.fresh_state(ne)))
+    # The loop is branch-free (both arms of every select are computed), so any sound state
+    # costs the same: the mesh at rest, nodes moving at random (some elements squeezed).
+    v = 0.1 * np.random.default_rng(1).standard_normal(x.shape)
+    args = (np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
+            np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), 1e-7,
+            el.chunked_conn(grid.elements), el.chunked(ref), state, par,
+            np.empty(el.N_GEO * el.CHUNK), np.zeros((el.n_chunks(ne), el.N_OUT * el.CHUNK)), ne)
+    el.element_update(*args)
+    times = []
+    for _ in range(40):
+        c0 = time.process_time()
+        for _ in range(100):
+            el.element_update(*args)
+        times.append((time.process_time() - c0) / 100)
+    return statistics.median(times), ne
 
 
 def core_peak() -> tuple[float, str]:
@@ -170,10 +219,16 @@ def main() -> None:
     key = "ash/default"
     rate = flops * new[key]["elements"] * new[key]["steps"] / new[key]["cpu"]
     print(f"  one element update: {flops} flops (+ - * / sqrt counted 1 each in the element "
-          "loop's source, log_and_iso and the Maxwell helpers inlined)")
+          "loop's source, log_and_iso and the Maxwell helpers inlined, constants folded; an FMA"
+          " is 2)")
     print(f"  {key}: {rate / 1e9:.2f} Gflop/s over the whole impact (CPU time),"
           f" {100 * rate / peak:.1f} % of"
           f" this core's double-precision peak {peak / 1e9:.1f} Gflop/s = {how}")
+    call, ne = element_update_seconds()
+    alone = flops * ne / call
+    print(f"  element_update alone: {call * 1e6:.2f} us per call of {ne} elements"
+          f" ({call / ne * 1e9:.1f} ns each, its node gather included), {alone / 1e9:.2f}"
+          f" Gflop/s, {100 * alone / peak:.1f} % of that peak")
 
 
 if __name__ == "__main__":
