@@ -53,7 +53,8 @@ R_AREA = 8  # reference area (m^2)
 R_KHG = 9  # hourglass stiffness (N/m per radian)
 R_CHG = 10  # hourglass viscosity (N s/m per radian)
 R_INV_RC = 11  # 1 / R_RC (1/m): a product in the loop, not a division
-N_REF = 12
+R_INV_2A = 12  # 1 / (2 R_AREA) (1/m^2): twice the current area is 2 A det2, so 1/(2 A det2)
+N_REF = 13
 
 
 # Fields of element_update's per-element output `out` (N_OUT): what the scatter needs.
@@ -66,7 +67,7 @@ O_QR1 = 11
 O_QZ0 = 12
 O_QZ1 = 13
 O_QHOOP = 14  # ... and of the hoop force V0 P_tt / (4 R_c) on every node (ledger)
-O_DT = 15  # element stable step (s)
+O_RATE = 15  # 1 / element stable step (1/s): the scatter takes the largest, then 1/it
 O_VISC = 16  # Maxwell-arm dissipation over dt_prev (J/rad)
 O_OK = 17  # 1.0 if the element is sound, 0.0 if degenerate (or J beyond LOG_RANGE)
 N_OUT = 18
@@ -290,8 +291,8 @@ def element_update(
             f_zr = br0 * z02 + br1 * z13
             f_zz = bz0 * z02 + bz1 * z13
             rc = 0.25 * (r0 + r1 + r2 + r3)
-            # Five divisions per element in all (1/rc, 1/det2, 1/a2, log_and_iso's and the
-            # step's): every other quotient is a product with one of them.
+            # Three divisions per element in all (1/rc, 1/det2 and log_and_iso's): every
+            # other quotient is a product with one of them or with reference data.
             inv_rc = 1.0 / rc
             f_tt = rc * inv_r_ref
             det2 = f_rr * f_zz - f_rz * f_zr
@@ -366,7 +367,8 @@ def element_update(
 
             # Current geometry: stable step and bulk viscosity length.
             a2 = (r2 - r0) * (z3 - z1) - (r3 - r1) * (z2 - z0)
-            inv = 1.0 / a2
+            # a2 = 2 A det2 (the centre Jacobian of a bilinear quad is a quarter of its area).
+            inv = inv_det * rf[R_INV_2A * CHUNK + j]
             cr0 = (z1 - z3) * inv
             cr1 = (z2 - z0) * inv
             cz0 = (r3 - r1) * inv
@@ -382,7 +384,7 @@ def element_update(
             tau_q = rho0 * lq * (c_quad * lq * trace * trace - c_lin * cwave * trace) \
                 if squeezed else 0.0
             qb = c_lin * cwave - c_quad * lq * trace if squeezed else 0.0
-            o[O_DT * CHUNK + j] = 1.0 / (inv_length * (qb + math.sqrt(qb * qb + cwave * cwave)))
+            o[O_RATE * CHUNK + j] = inv_length * (qb + math.sqrt(qb * qb + cwave * cwave))
 
             # Second Piola-Kirchhoff stress S = S_vol + S_relaxed + S_arm (+ S_q for the force).
             tr_c3 = (c_rr + c_zz + c_tt) * _THIRD
@@ -466,16 +468,19 @@ def element_scatter(
     arms over the step (J/rad)).
     """
     # Soundness, smallest step and dissipation first, over whole rows (vector loops). The
-    # padding copies element 0, so its O_OK and O_DT are element 0's: only O_VISC is masked.
+    # padding copies element 0, so its O_OK and O_RATE are element 0's: only O_VISC is
+    # masked. 1/x is monotone and correctly rounded, so 1/(largest rate) is the smallest
+    # 1/rate exactly: one division a step, not one per element.
     ok = 1.0
-    dt_min = 1e30
+    rate = 0.0
     visc = 0.0
     for ch in range(out.shape[0]):
         o = out[ch]
         for j in range(CHUNK):
             ok = min(ok, o[O_OK * CHUNK + j])
-            dt_min = min(dt_min, o[O_DT * CHUNK + j])
+            rate = max(rate, o[O_RATE * CHUNK + j])
             visc += o[O_VISC * CHUNK + j] if ch * CHUNK + j < n_elements else 0.0
+    dt_min = 1.0 / rate
     if ok == 0.0:
         for e in range(n_elements):
             if out[e // CHUNK, O_OK * CHUNK + e % CHUNK] == 0.0:

@@ -64,6 +64,7 @@ def reference_data(
     ref[:, el.R_G1] = 0.25 * (-1.0 - h_r * b_r1 - h_z * b_z1)
     ref[:, el.R_RC] = radius
     ref[:, el.R_INV_RC] = 1.0 / radius
+    ref[:, el.R_INV_2A] = 1.0 / two_a
     ref[:, el.R_VOL] = area * radius
     ref[:, el.R_AREA] = area
     ref[:, el.R_KHG] = hg_stiffness * 4.0 / 3.0 * modulus * 0.5 * area * bb * radius
