@@ -151,16 +151,9 @@ def element_update_seconds() -> tuple[float, int]:
     from solver import ballfe_element as el
     from solver import ballfe_setup as setup
     from solver.ballfe import FEOptions
-    from solver.ballmesh import ball_mesh
 
-    ball, opts = load_ball("traditional"), FEOptions()
-    grid = ball_mesh(ball.radius_m, "default")
+    grid, par, x, ref = setup.mesh_at_rest(load_ball("traditional"), "default", FEOptions())
     ne = grid.n_elements
-    par = setup.material_vector(ball, grid, opts.bulk_linear, opts.bulk_quadratic,
-                                opts.jacobian_min)
-    x = np.array(grid.nodes)
-    ref = setup.reference_data(x, grid.elements, par, opts.hourglass_stiffness,
-                               opts.hourglass_viscosity)
     state = el.chunked(np.hstack(setup.fresh_state(ne)))
     # The loop is branch-free (both arms of every select are computed), so any sound state
     # costs the same: the mesh at rest, nodes moving at random (some elements squeezed).

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import ballfe_element as el
 from .ball import Ball
-from .ballmesh import BallMesh, element_areas
+from .ballmesh import BallMesh, ball_mesh, element_areas
+
+if TYPE_CHECKING:
+    from .ballfe import FEOptions
 
 
 def material_vector(
@@ -74,6 +78,19 @@ def reference_data(
     return ref
 
 
+def mesh_at_rest(
+    ball: Ball, level: str, opts: FEOptions
+) -> tuple[BallMesh, np.ndarray, np.ndarray, np.ndarray]:
+    """(mesh, par, node coordinates (m), ref) of the ball's mesh at rest, centred at the
+    origin, with opts' material and hourglass knobs: what the studies of the mesh start from."""
+    grid = ball_mesh(ball.radius_m, level)
+    par = material_vector(ball, grid, opts.bulk_linear, opts.bulk_quadratic, opts.jacobian_min)
+    x = np.array(grid.nodes)
+    ref = reference_data(x, grid.elements, par, opts.hourglass_stiffness,
+                         opts.hourglass_viscosity)
+    return grid, par, x, ref
+
+
 def fresh_state(n_elements: int) -> tuple[np.ndarray, np.ndarray]:
     """(cbar, hist) of an unstrained ball: Cbar = I, arm strain 0."""
     cbar = np.zeros((n_elements, 4))
@@ -89,3 +106,47 @@ def stable_step(nodes: np.ndarray, elements: np.ndarray, ref: np.ndarray, par: n
         nodes, np.zeros((nn, 2)), 0.0, elements, ref, cbar, hist, par, np.zeros((nn, 2))
     )
     return float(dt)
+
+
+def critical_step(
+    nodes: np.ndarray,
+    elements: np.ndarray,
+    ref: np.ndarray,
+    par: np.ndarray,
+    mass: np.ndarray,
+    axis: np.ndarray,
+) -> float:
+    """True critical step 2 / omega_max (s) of central differences on the ball at rest.
+
+    omega_max^2 is the largest eigenvalue of M^-1/2 K M^-1/2, K the kernel's own tangent
+    by central differences of its forces (hourglass stiffness included), M the lumped mass
+    (kg/rad, (nn,)), r fixed on the axis nodes: what stable_step's element estimate
+    L / c bounds from below.
+    """
+    from scipy.sparse.linalg import LinearOperator, eigsh
+
+    nn = nodes.shape[0]
+    free = np.ones((nn, 2), dtype=bool)
+    free[axis, 0] = False
+    idx = np.flatnonzero(free.ravel())
+    root_m = np.sqrt(np.repeat(mass, 2)[idx])
+    # A 1e-9 relative displacement: the forces stay linear in it, and round-off in the
+    # difference (1e-16 of forces of size K 1e-9) stays 1e-7 of it.
+    h = 1e-9 * float(np.ptp(nodes))
+    f = np.zeros((nn, 2))
+
+    def force(du: np.ndarray) -> np.ndarray:
+        d = np.zeros(2 * nn)
+        d[idx] = du
+        cbar, hist = fresh_state(elements.shape[0])
+        el.element_forces(nodes + d.reshape(nn, 2), np.zeros((nn, 2)), 0.0, elements, ref,
+                          cbar, hist, par, f)
+        return f.ravel()[idx].copy()
+
+    def matvec(u: np.ndarray) -> np.ndarray:
+        du = h * np.ravel(u) / root_m
+        return -(force(du) - force(-du)) / (2.0 * h) / root_m
+
+    op = LinearOperator((idx.size, idx.size), matvec=matvec, dtype=np.float64)
+    lam = eigsh(op, k=1, which="LA", tol=1e-8, return_eigenvectors=False)[0]
+    return 2.0 / math.sqrt(lam)

@@ -252,3 +252,17 @@ def test_non_finite_node_makes_its_element_degenerate(bad_value: float) -> None:
     bad, _, _ = el.element_forces(x, np.zeros_like(x), 0.0, mesh.elements, ref, cbar, hist,
                                   par, np.zeros_like(x))
     assert bad == int(np.flatnonzero((mesh.elements == node).any(axis=1))[0])
+
+
+def test_element_step_is_below_the_true_critical_step() -> None:
+    # The step is tssfac times the element estimate L / (Q + sqrt(Q^2 + c^2)); it is stable
+    # only if the estimate is below 2 / omega_max of the assembled mesh. At rest (Q = 0) the
+    # coarse mesh's true critical step is 1.68 x the estimate (default 1.61): the hoop term
+    # in L and the lumped mass make it conservative. Bounds: above 1.2 (at 1, tssfac 0.85
+    # would be 15 % from instability, not the ~50 % found) and below 2.5 (a wrong mass or
+    # stiffness scale shows as a factor of sqrt(2) or more either way).
+    mesh, par, x, ref = setup.mesh_at_rest(TRADITIONAL, "coarse", FEOptions())
+    estimate = setup.stable_step(x, mesh.elements, ref, par)
+    true = setup.critical_step(x, mesh.elements, ref, par,
+                               mesh.lumped_mass(TRADITIONAL.mass_kg), mesh.axis)
+    assert 1.2 < true / estimate < 2.5
