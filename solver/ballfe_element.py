@@ -52,33 +52,43 @@ R_VOL = 7  # reference volume per radian, area times R_RC (m^3)
 R_AREA = 8  # reference area (m^2)
 R_KHG = 9  # hourglass stiffness (N/m per radian)
 R_CHG = 10  # hourglass viscosity (N s/m per radian)
-N_REF = 11
+R_INV_RC = 11  # 1 / R_RC (1/m): a product in the loop, not a division
+R_INV_2A = 12  # 1 / (2 R_AREA) (1/m^2): twice the current area is 2 A det2, so 1/(2 A det2)
+N_REF = 13
 
 
 # Fields of element_update's per-element output `out` (N_OUT): what the scatter needs.
-O_FR0 = 0  # V0 (P b0) of nodes 0 and 1, r and z (N/rad); nodes 2, 3 take the negatives
-O_FR1 = 1
-O_FZ0 = 2
-O_FZ1 = 3
-O_HOOP = 4  # hoop force V0 P_tt / (4 R_c) on every node (N/rad)
-O_HGR = 5  # hourglass force resultants along r and z (N/rad), times gamma_i per node
-O_HGZ = 6
-O_QR0 = 7  # the bulk-viscosity parts of O_FR0 ... O_FZ1 and of O_HOOP (ledger)
-O_QR1 = 8
-O_QZ0 = 9
-O_QZ1 = 10
-O_QHOOP = 11
-O_DT = 12  # element stable step (s)
-O_VISC = 13  # Maxwell-arm dissipation over dt_prev (J/rad)
-O_OK = 14  # 1.0 if the element is sound, 0.0 if degenerate (or J beyond LOG_RANGE)
-N_OUT = 15
+O_NR0 = 0  # applied element force (-internal - hourglass) on nodes 0 ... 3 along r (N/rad)
+O_NZ0 = 4  # ... and along z: the scatter only adds them up
+O_HGR = 8  # hourglass force resultants along r and z (N/rad), times gamma_i per node
+O_HGZ = 9
+O_QR0 = 10  # bulk-viscosity parts of the internal V0 P b0 of nodes 0, 1 (2, 3 the negatives)
+O_QR1 = 11
+O_QZ0 = 12
+O_QZ1 = 13
+O_QHOOP = 14  # ... and of the hoop force V0 P_tt / (4 R_c) on every node (ledger)
+O_RATE = 15  # 1 / element stable step (1/s): the scatter takes the largest, then 1/it
+O_VISC = 16  # Maxwell-arm dissipation over dt_prev (J/rad)
+O_OK = 17  # 1.0 if the element is sound, 0.0 if degenerate (or J beyond LOG_RANGE)
+N_OUT = 18
 
 # Fields of the element state `state` (N_STATE): Cbar (RR, ZZ, TT, RZ), then h.
 N_STATE = 8
 N_GEO = 16  # element_update's scratch: r, z, vr, vz of the four nodes
 CHUNK = 32  # elements per chunk of the element loop (8 AVX2 vectors of 4)
+# An element counts as compressed (bulk viscosity on, and its linear term c_lin c in the
+# stable step) only when -tr D exceeds SQUEEZE_MIN c / L, c / L the element's inverse
+# transit time (~6e5 1/s on the default mesh). In flight and after separation the node
+# velocities differ by round-off alone, so tr D is ~1e-15 c / L with a random sign; with
+# the bare test tr D < 0 that sign switched c_lin c = 0.06 c into the element's step, the
+# global step dropped by ~6 % at random, and results moved by ~1e-5 (hit speed) for a 1-ulp
+# change of the mesh. 1e-9 c / L (~6e-4 1/s) is 1e6 above that round-off and 1e6 below any
+# strain rate of a contact (v / R ~ 800 1/s at 30 m/s); the q it switches on at the
+# threshold is 1e-9 c_lin rho c^2, nothing against the stresses.
+SQUEEZE_MIN = 1e-9
 LOG_RANGE = 2.0**7.5  # log_and_iso is exact to round-off for J in [1/LOG_RANGE, LOG_RANGE]
 _LN2 = math.log(2.0)
+_THIRD = 1.0 / 3.0
 
 
 def n_chunks(n_elements: int) -> int:
@@ -118,7 +128,8 @@ def log_and_iso(jac: float) -> tuple[float, float]:
     here. J is scaled into [2^-1/2, 2^1/2] by 16, 4 and 2 (branch-free selects); there ln m =
     2 atanh(u), u = (m - 1)/(m + 1), |u| <= 0.172, by its series to u^23 (next term < 1e-18),
     and m^(-2/3) = exp(-2/3 ln m), |argument| <= 0.232, by Taylor to the 13th power (next
-    term < 2e-20). Both agree with libm to a few ulp (tests/test_solver_ballfe.py).
+    term < 2e-20), both evaluated by Estrin's scheme. Both agree with libm to a few ulp
+    (tests/test_solver_ballfe.py).
     """
     m = jac
     k = 0.0
@@ -139,41 +150,37 @@ def log_and_iso(jac: float) -> tuple[float, float]:
     k = k + 1.0 if big else (k - 1.0 if small else k)
     iso = iso * 0.6299605249474366 if big else (iso * 1.5874010519681994 if small else iso)
     u = (m - 1.0) / (m + 1.0)
+    # Both series by Estrin's scheme (powers u^2, u^4, u^8 and pairs of terms), not Horner's:
+    # a dependency chain of 4-5 products instead of 12-14 serial FMAs, which the out-of-order
+    # core could not hide over an element update of ~450 vector instructions.
     u2 = u * u
-    p = 1.0 / 23.0
-    p = p * u2 + 1.0 / 21.0
-    p = p * u2 + 1.0 / 19.0
-    p = p * u2 + 1.0 / 17.0
-    p = p * u2 + 1.0 / 15.0
-    p = p * u2 + 1.0 / 13.0
-    p = p * u2 + 1.0 / 11.0
-    p = p * u2 + 1.0 / 9.0
-    p = p * u2 + 1.0 / 7.0
-    p = p * u2 + 1.0 / 5.0
-    p = p * u2 + 1.0 / 3.0
-    p = p * u2 + 1.0
+    u4 = u2 * u2
+    u8 = u4 * u4
+    p = ((1.0 + 1.0 / 3.0 * u2) + (1.0 / 5.0 + 1.0 / 7.0 * u2) * u4) \
+        + ((1.0 / 9.0 + 1.0 / 11.0 * u2) + (1.0 / 13.0 + 1.0 / 15.0 * u2) * u4) * u8 \
+        + ((1.0 / 17.0 + 1.0 / 19.0 * u2) + (1.0 / 21.0 + 1.0 / 23.0 * u2) * u4) * (u8 * u8)
     ln_m = 2.0 * u * p
     y = -2.0 / 3.0 * ln_m
-    e = 1.0 / 6227020800.0  # 1/13!
-    e = e * y + 1.0 / 479001600.0
-    e = e * y + 1.0 / 39916800.0
-    e = e * y + 1.0 / 3628800.0
-    e = e * y + 1.0 / 362880.0
-    e = e * y + 1.0 / 40320.0
-    e = e * y + 1.0 / 5040.0
-    e = e * y + 1.0 / 720.0
-    e = e * y + 1.0 / 120.0
-    e = e * y + 1.0 / 24.0
-    e = e * y + 1.0 / 6.0
-    e = e * y + 0.5
-    e = e * y + 1.0
-    e = e * y + 1.0
+    y2 = y * y
+    y4 = y2 * y2
+    y8 = y4 * y4
+    # e^y = sum y^k / k!, k = 0 ... 13 (1/13! = 1/6227020800).
+    e = ((1.0 + y) + (0.5 + 1.0 / 6.0 * y) * y2) \
+        + ((1.0 / 24.0 + 1.0 / 120.0 * y) + (1.0 / 720.0 + 1.0 / 5040.0 * y) * y2) * y4 \
+        + (((1.0 / 40320.0 + 1.0 / 362880.0 * y) + (1.0 / 3628800.0 + 1.0 / 39916800.0 * y) * y2)
+           + (1.0 / 479001600.0 + 1.0 / 6227020800.0 * y) * y4) * y8
     return k * _LN2 + ln_m, iso * e
 
 
 # error_model="numpy": IEEE division (no zero check that would branch out of the loop); a
 # zero divisor only arises in a degenerate element, which `sound` rejects.
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+# FAST: contraction into FMAs, reassociation, reciprocals and no signed zeros, which move a
+# result by round-off (the guarded impacts by <= 1e-14: tests/test_solver_speed_regression);
+# not nnan/ninf, for `sound` relies on NaN failing every comparison.
+FAST = {"contract", "arcp", "nsz", "reassoc"}
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FAST)
 def element_update(
     xr: np.ndarray,
     xz: np.ndarray,
@@ -186,7 +193,8 @@ def element_update(
     par: np.ndarray,
     geo: np.ndarray,
     out: np.ndarray,
-) -> None:
+    n_elements: int,
+) -> tuple[float, float, float, float]:
     """Advance every element's state to x^n and write what its nodes get into out.
 
     Struct-of-arrays so that the loop vectorises (no call, no branch that leaves it, no
@@ -195,7 +203,14 @@ def element_update(
     CHUNK (see chunked; the last padded with copies of element 0): conn (nc CHUNK, 4) int32;
     ref (nc, N_REF CHUNK); state (nc, N_STATE CHUNK) the previous Cbar and Maxwell arm strain
     h (-), updated in place; geo (N_GEO CHUNK,) scratch; out (nc, N_OUT CHUNK) overwritten,
-    row k of a chunk at k CHUNK (O_*). element_scatter gathers the nodes.
+    row k of a chunk at k CHUNK (O_*). element_scatter gathers the nodes. n_elements: the
+    real ones (the rest pad the last chunk).
+
+    Returns the ledger's powers (W/rad) of the applied hourglass and bulk-viscosity forces at
+    the node velocities v^(n-1/2): (hourglass, bulk) of the new forces F^n, then (hourglass,
+    bulk) of the forces F^(n-1) that out held on entry (zeros before the first step). The
+    time loop books F^n's work over its step at the mean of v^(n-1/2) and v^(n+1/2), the
+    second pair coming from the next call: so the ledger reads the nodes only here.
     """
     k_bulk = par[P_K]
     g0 = par[P_G0]
@@ -207,7 +222,13 @@ def element_update(
     c_quad = par[P_BULK_QUAD]
     jac_min = par[P_JAC_MIN]
     modulus = k_bulk + 4.0 / 3.0 * g0
+    # c^2 = M / rho = M J / rho0: no division per element.
+    c2_per_j = modulus / rho0
     decay, phi = maxwell_coefficients(beta, dt_prev)
+    new_hg = 0.0
+    new_q = 0.0
+    old_hg = 0.0
+    old_q = 0.0
     # Per chunk of CHUNK elements: the gather first, then the arithmetic over unit-stride
     # rows whose offsets are compile-time multiples of CHUNK, so that LLVM proves the rows
     # apart and vectorises with no run-time alias checks; indirect loads in that loop would
@@ -260,6 +281,7 @@ def element_update(
             bz0 = rf[R_B0Z0 * CHUNK + j]
             bz1 = rf[R_B0Z1 * CHUNK + j]
             r_ref = rf[R_RC * CHUNK + j]
+            inv_r_ref = rf[R_INV_RC * CHUNK + j]
             r02 = r0 - r2
             r13 = r1 - r3
             z02 = z0 - z2
@@ -269,8 +291,12 @@ def element_update(
             f_zr = br0 * z02 + br1 * z13
             f_zz = bz0 * z02 + bz1 * z13
             rc = 0.25 * (r0 + r1 + r2 + r3)
-            f_tt = rc / r_ref
+            # Three divisions per element in all (1/rc, 1/det2 and log_and_iso's): every
+            # other quotient is a product with one of them or with reference data.
+            inv_rc = 1.0 / rc
+            f_tt = rc * inv_r_ref
             det2 = f_rr * f_zz - f_rz * f_zr
+            inv_det = 1.0 / det2
             jac = det2 * f_tt
             # NaN fails every comparison, so a non-finite element is degenerate too.
             sound = (cmin > jac_min * rf[R_AREA * CHUNK + j]) and (jac >= 1.0 / LOG_RANGE) and (
@@ -282,11 +308,12 @@ def element_update(
             c_zz = f_rz * f_rz + f_zz * f_zz
             c_rz = f_rr * f_rz + f_zr * f_zz
             c_tt = f_tt * f_tt
-            inv2 = 1.0 / (det2 * det2)
+            inv2 = inv_det * inv_det
             ci_rr = c_zz * inv2
             ci_zz = c_rr * inv2
             ci_rz = -c_rz * inv2
-            ci_tt = 1.0 / c_tt
+            inv_f_tt = r_ref * inv_rc
+            ci_tt = inv_f_tt * inv_f_tt
 
             # Maxwell arm on the isochoric Green strain Cbar/2.
             cb_rr = iso * c_rr
@@ -334,32 +361,34 @@ def element_update(
             fd_rz = bz0 * dr02 + bz1 * dr13
             fd_zr = br0 * dz02 + br1 * dz13
             fd_zz = bz0 * dz02 + bz1 * dz13
-            trace = (fd_rr * f_zz - fd_rz * f_zr - fd_zr * f_rz + fd_zz * f_rr) / det2 + 0.25 * (
+            trace = (fd_rr * f_zz - fd_rz * f_zr - fd_zr * f_rz + fd_zz * f_rr) * inv_det + 0.25 * (
                 vr0 + vr1 + vr2 + vr3
-            ) / rc
+            ) * inv_rc
 
             # Current geometry: stable step and bulk viscosity length.
             a2 = (r2 - r0) * (z3 - z1) - (r3 - r1) * (z2 - z0)
-            inv = 1.0 / a2
+            # a2 = 2 A det2 (the centre Jacobian of a bilinear quad is a quarter of its area).
+            inv = inv_det * rf[R_INV_2A * CHUNK + j]
             cr0 = (z1 - z3) * inv
             cr1 = (z2 - z0) * inv
             cz0 = (r3 - r1) * inv
             cz1 = (r0 - r2) * inv
-            bb = 2.0 * (cr0 * cr0 + cr1 * cr1 + cz0 * cz0 + cz1 * cz1) + 0.25 / (rc * rc)
-            rho = rho0 / jac
-            cwave = math.sqrt(modulus / rho)
-            length = 1.0 / math.sqrt(bb)
-            # Compression only (tr D < 0); a sound element has a2 > 0, so lq is real there.
+            bb = 2.0 * (cr0 * cr0 + cr1 * cr1 + cz0 * cz0 + cz1 * cz1) + 0.25 * (inv_rc * inv_rc)
+            cwave = math.sqrt(c2_per_j * jac)
+            inv_length = math.sqrt(bb)
+            # Compression only; a sound element has a2 > 0, so lq is real there. "Compressed"
+            # means -tr D above SQUEEZE_MIN c / L, not tr D < 0: see SQUEEZE_MIN.
             lq = math.sqrt(0.5 * abs(a2))
-            squeezed = trace < 0.0
-            tau_q = jac * rho * lq * (c_quad * lq * trace * trace - c_lin * cwave * trace) \
+            squeezed = -trace > SQUEEZE_MIN * cwave * inv_length
+            # J rho = rho0.
+            tau_q = rho0 * lq * (c_quad * lq * trace * trace - c_lin * cwave * trace) \
                 if squeezed else 0.0
             qb = c_lin * cwave - c_quad * lq * trace if squeezed else 0.0
-            o[O_DT * CHUNK + j] = length / (qb + math.sqrt(qb * qb + cwave * cwave))
+            o[O_RATE * CHUNK + j] = inv_length * (qb + math.sqrt(qb * qb + cwave * cwave))
 
             # Second Piola-Kirchhoff stress S = S_vol + S_relaxed + S_arm (+ S_q for the force).
-            tr_c3 = (c_rr + c_zz + c_tt) / 3.0
-            hc3 = (h_rr * c_rr + h_zz * c_zz + h_tt * c_tt + 2.0 * h_rz * c_rz) / 3.0
+            tr_c3 = (c_rr + c_zz + c_tt) * _THIRD
+            hc3 = (h_rr * c_rr + h_zz * c_zz + h_tt * c_tt + 2.0 * h_rz * c_rz) * _THIRD
             a_eq = ginf * iso
             a_arm = 2.0 * g1 * iso
             vol = k_bulk * ln_j - tau_q
@@ -372,122 +401,107 @@ def element_update(
             p_rz = f_rr * s_rz + f_rz * s_zz
             p_zr = f_zr * s_rr + f_zz * s_rz
             p_zz = f_zr * s_rz + f_zz * s_zz
-            o[O_HOOP * CHUNK + j] = 0.25 * v0 * f_tt * s_tt / r_ref
-            o[O_FR0 * CHUNK + j] = v0 * (p_rr * br0 + p_rz * bz0)
-            o[O_FR1 * CHUNK + j] = v0 * (p_rr * br1 + p_rz * bz1)
-            o[O_FZ0 * CHUNK + j] = v0 * (p_zr * br0 + p_zz * bz0)
-            o[O_FZ1 * CHUNK + j] = v0 * (p_zr * br1 + p_zz * bz1)
-            # The bulk-viscosity part alone, S_q = -tau_q C^-1, for the ledger.
-            sq_rr = -tau_q * ci_rr
-            sq_zz = -tau_q * ci_zz
-            sq_rz = -tau_q * ci_rz
-            o[O_QHOOP * CHUNK + j] = -0.25 * v0 * f_tt * tau_q * ci_tt / r_ref
-            o[O_QR0 * CHUNK + j] = v0 * ((f_rr * sq_rr + f_rz * sq_rz) * br0
-                                  + (f_rr * sq_rz + f_rz * sq_zz) * bz0)
-            o[O_QR1 * CHUNK + j] = v0 * ((f_rr * sq_rr + f_rz * sq_rz) * br1
-                                  + (f_rr * sq_rz + f_rz * sq_zz) * bz1)
-            o[O_QZ0 * CHUNK + j] = v0 * ((f_zr * sq_rr + f_zz * sq_rz) * br0
-                                  + (f_zr * sq_rz + f_zz * sq_zz) * bz0)
-            o[O_QZ1 * CHUNK + j] = v0 * ((f_zr * sq_rr + f_zz * sq_rz) * br1
-                                  + (f_zr * sq_rz + f_zz * sq_zz) * bz1)
-
-            # Flanagan-Belytschko hourglass on the reference gamma vectors.
+            hoop = 0.25 * v0 * f_tt * s_tt * inv_r_ref
+            fr0 = v0 * (p_rr * br0 + p_rz * bz0)
+            fr1 = v0 * (p_rr * br1 + p_rz * bz1)
+            fz0 = v0 * (p_zr * br0 + p_zz * bz0)
+            fz1 = v0 * (p_zr * br1 + p_zz * bz1)
+            # The ledger's powers at v^(n-1/2). F^(n-1)'s from what out still holds; F^n's
+            # bulk part is V0 tau_q tr D (the q forces below are V0 tau_q F^-T b0 and
+            # V0 tau_q / (4 rc): their power is V0 tau_q tr(dF/dt F^-1)).
+            real = 1.0 if base + j < n_elements else 0.0
             g_0 = rf[R_G0 * CHUNK + j]
             g_1 = rf[R_G1 * CHUNK + j]
             g_2 = 0.5 - g_0
             g_3 = -0.5 - g_1
+            gv_r = g_0 * vr0 + g_1 * vr1 + g_2 * vr2 + g_3 * vr3
+            gv_z = g_0 * vz0 + g_1 * vz1 + g_2 * vz2 + g_3 * vz3
+            q_hoop = o[O_QHOOP * CHUNK + j]
+            q_r0 = o[O_QR0 * CHUNK + j]
+            q_r1 = o[O_QR1 * CHUNK + j]
+            old_q -= real * ((q_r0 + q_hoop) * vr0 + (q_r1 + q_hoop) * vr1
+                             + (q_hoop - q_r0) * vr2 + (q_hoop - q_r1) * vr3
+                             + o[O_QZ0 * CHUNK + j] * (vz0 - vz2)
+                             + o[O_QZ1 * CHUNK + j] * (vz1 - vz3))
+            old_hg -= real * (o[O_HGR * CHUNK + j] * gv_r + o[O_HGZ * CHUNK + j] * gv_z)
+            new_q += real * v0 * tau_q * trace
+
+            # The bulk-viscosity part alone, for the ledger: S_q = -tau_q C^-1, so P_q = F S_q
+            # = -tau_q F^-T and its hoop part -tau_q / F_tt.
+            wq = -v0 * tau_q * inv_det
+            o[O_QHOOP * CHUNK + j] = -0.25 * v0 * tau_q * inv_rc
+            o[O_QR0 * CHUNK + j] = wq * (f_zz * br0 - f_zr * bz0)
+            o[O_QR1 * CHUNK + j] = wq * (f_zz * br1 - f_zr * bz1)
+            o[O_QZ0 * CHUNK + j] = wq * (f_rr * bz0 - f_rz * br0)
+            o[O_QZ1 * CHUNK + j] = wq * (f_rr * bz1 - f_rz * br1)
+
+            # Flanagan-Belytschko hourglass on the reference gamma vectors.
             k_h = rf[R_KHG * CHUNK + j]
             c_h = rf[R_CHG * CHUNK + j]
-            o[O_HGR * CHUNK + j] = k_h * (g_0 * r0 + g_1 * r1 + g_2 * r2 + g_3 * r3) + c_h * (
-                g_0 * vr0 + g_1 * vr1 + g_2 * vr2 + g_3 * vr3
-            )
-            o[O_HGZ * CHUNK + j] = k_h * (g_0 * z0 + g_1 * z1 + g_2 * z2 + g_3 * z3) + c_h * (
-                g_0 * vz0 + g_1 * vz1 + g_2 * vz2 + g_3 * vz3
-            )
+            hg_r = k_h * (g_0 * r0 + g_1 * r1 + g_2 * r2 + g_3 * r3) + c_h * gv_r
+            hg_z = k_h * (g_0 * z0 + g_1 * z1 + g_2 * z2 + g_3 * z3) + c_h * gv_z
+            o[O_HGR * CHUNK + j] = hg_r
+            o[O_HGZ * CHUNK + j] = hg_z
+            # What each node gets, here in the vector loop rather than in the scatter.
+            o[(O_NR0 + 0) * CHUNK + j] = -fr0 - hoop - hg_r * g_0
+            o[(O_NR0 + 1) * CHUNK + j] = -fr1 - hoop - hg_r * g_1
+            o[(O_NR0 + 2) * CHUNK + j] = fr0 - hoop - hg_r * g_2
+            o[(O_NR0 + 3) * CHUNK + j] = fr1 - hoop - hg_r * g_3
+            o[(O_NZ0 + 0) * CHUNK + j] = -fz0 - hg_z * g_0
+            o[(O_NZ0 + 1) * CHUNK + j] = -fz1 - hg_z * g_1
+            o[(O_NZ0 + 2) * CHUNK + j] = fz0 - hg_z * g_2
+            o[(O_NZ0 + 3) * CHUNK + j] = fz1 - hg_z * g_3
+            new_hg -= real * (hg_r * gv_r + hg_z * gv_z)
             o[O_OK * CHUNK + j] = 1.0 if sound else 0.0
+    return new_hg, new_q, old_hg, old_q
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def element_scatter(
-    n_elements: int, conn: np.ndarray, ref: np.ndarray, out: np.ndarray, f: np.ndarray
+    n_elements: int, conn: np.ndarray, out: np.ndarray, f: np.ndarray
 ) -> tuple[int, float, float]:
     """Gather element_update's out into the applied element forces f ((2, nn), overwritten).
 
-    The first n_elements of element_update's conn, ref and out (chunked) are real; f is
+    The first n_elements of element_update's conn and out (chunked) are real; f is
     -(internal) - hourglass (N/rad), summed node by node in element order. Returns (first
     degenerate element or -1, smallest element step (s), energy dissipated by the Maxwell
     arms over the step (J/rad)).
     """
-    f[:, :] = 0.0
-    dt_min = 1e30
+    # Soundness, smallest step and dissipation first, over whole rows (vector loops). The
+    # padding copies element 0, so its O_OK and O_RATE are element 0's: only O_VISC is
+    # masked. 1/x is monotone and correctly rounded, so 1/(largest rate) is the smallest
+    # 1/rate exactly: one division a step, not one per element.
+    ok = 1.0
+    rate = 0.0
     visc = 0.0
+    for ch in range(out.shape[0]):
+        o = out[ch]
+        for j in range(CHUNK):
+            ok = min(ok, o[O_OK * CHUNK + j])
+            rate = max(rate, o[O_RATE * CHUNK + j])
+            visc += o[O_VISC * CHUNK + j] if ch * CHUNK + j < n_elements else 0.0
+    dt_min = 1.0 / rate
+    if ok == 0.0:
+        for e in range(n_elements):
+            if out[e // CHUNK, O_OK * CHUNK + e % CHUNK] == 0.0:
+                return e, dt_min, visc
+    f[:, :] = 0.0
     for e in range(n_elements):
         o = out[e // CHUNK]
         j = e % CHUNK
-        if o[O_OK * CHUNK + j] == 0.0:
-            return e, dt_min, visc
-        visc += o[O_VISC * CHUNK + j]
-        dt_e = o[O_DT * CHUNK + j]
-        if dt_e < dt_min:
-            dt_min = dt_e
         n0 = conn[e, 0]
         n1 = conn[e, 1]
         n2 = conn[e, 2]
         n3 = conn[e, 3]
-        fr0 = o[O_FR0 * CHUNK + j]
-        fr1 = o[O_FR1 * CHUNK + j]
-        fz0 = o[O_FZ0 * CHUNK + j]
-        fz1 = o[O_FZ1 * CHUNK + j]
-        hoop = o[O_HOOP * CHUNK + j]
-        hg_r = o[O_HGR * CHUNK + j]
-        hg_z = o[O_HGZ * CHUNK + j]
-        rf = ref[e // CHUNK]
-        g_0 = rf[R_G0 * CHUNK + j]
-        g_1 = rf[R_G1 * CHUNK + j]
-        g_2 = 0.5 - g_0
-        g_3 = -0.5 - g_1
-        f[0, n0] += -fr0 - hoop - hg_r * g_0
-        f[0, n1] += -fr1 - hoop - hg_r * g_1
-        f[0, n2] += fr0 - hoop - hg_r * g_2
-        f[0, n3] += fr1 - hoop - hg_r * g_3
-        f[1, n0] += -fz0 - hg_z * g_0
-        f[1, n1] += -fz1 - hg_z * g_1
-        f[1, n2] += fz0 - hg_z * g_2
-        f[1, n3] += fz1 - hg_z * g_3
+        f[0, n0] += o[(O_NR0 + 0) * CHUNK + j]
+        f[0, n1] += o[(O_NR0 + 1) * CHUNK + j]
+        f[0, n2] += o[(O_NR0 + 2) * CHUNK + j]
+        f[0, n3] += o[(O_NR0 + 3) * CHUNK + j]
+        f[1, n0] += o[(O_NZ0 + 0) * CHUNK + j]
+        f[1, n1] += o[(O_NZ0 + 1) * CHUNK + j]
+        f[1, n2] += o[(O_NZ0 + 2) * CHUNK + j]
+        f[1, n3] += o[(O_NZ0 + 3) * CHUNK + j]
     return -1, dt_min, visc
-
-
-@numba.njit(cache=True, nogil=True)
-def ledger_powers(
-    n_elements: int, conn: np.ndarray, ref: np.ndarray, out: np.ndarray, vr: np.ndarray,
-    vz: np.ndarray,
-) -> tuple[float, float]:
-    """(hourglass, bulk-viscosity) power (W/rad) of the applied element forces at node
-    velocities vr, vz (m/s): the parts of element_scatter's f the ledger books apart."""
-    p_hg = 0.0
-    p_q = 0.0
-    for e in range(n_elements):
-        o = out[e // CHUNK]
-        j = e % CHUNK
-        n0 = conn[e, 0]
-        n1 = conn[e, 1]
-        n2 = conn[e, 2]
-        n3 = conn[e, 3]
-        rf = ref[e // CHUNK]
-        g_0 = rf[R_G0 * CHUNK + j]
-        g_1 = rf[R_G1 * CHUNK + j]
-        g_2 = 0.5 - g_0
-        g_3 = -0.5 - g_1
-        p_hg -= o[O_HGR * CHUNK + j] * (g_0 * vr[n0] + g_1 * vr[n1] + g_2 * vr[n2] + g_3 * vr[n3])
-        p_hg -= o[O_HGZ * CHUNK + j] * (g_0 * vz[n0] + g_1 * vz[n1] + g_2 * vz[n2] + g_3 * vz[n3])
-        qr0 = o[O_QR0 * CHUNK + j]
-        qr1 = o[O_QR1 * CHUNK + j]
-        qz0 = o[O_QZ0 * CHUNK + j]
-        qz1 = o[O_QZ1 * CHUNK + j]
-        qhoop = o[O_QHOOP * CHUNK + j]
-        p_q -= ((qr0 + qhoop) * vr[n0] + (qr1 + qhoop) * vr[n1] + (-qr0 + qhoop) * vr[n2]
-                + (-qr1 + qhoop) * vr[n3] + qz0 * (vz[n0] - vz[n2]) + qz1 * (vz[n1] - vz[n3]))
-    return p_hg, p_q
 
 
 def element_forces(
@@ -515,15 +529,15 @@ def element_forces(
     ne = conn.shape[0]
     nc = n_chunks(ne)
     state = chunked(np.hstack([cbar, hist]))
-    out = np.empty((nc, N_OUT * CHUNK))
+    out = np.zeros((nc, N_OUT * CHUNK))
     ref_c = chunked(np.ascontiguousarray(ref, dtype=np.float64))
     conn_c = chunked_conn(conn)
     element_update(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
                    np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), dt_prev,
-                   conn_c, ref_c, state, par, np.empty(N_GEO * CHUNK), out)
+                   conn_c, ref_c, state, par, np.empty(N_GEO * CHUNK), out, ne)
     nn = x.shape[0]
     ft = np.empty((2, nn))
-    bad, dt_min, visc = element_scatter(ne, conn_c, ref_c, out, ft)
+    bad, dt_min, visc = element_scatter(ne, conn_c, out, ft)
     flat = unchunked(state, ne, N_STATE)
     cbar[:, :] = flat[:, :4]
     hist[:, :] = flat[:, 4:]
@@ -531,7 +545,7 @@ def element_forces(
     return bad, dt_min, visc
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=FAST)
 def stored_energy(
     x: np.ndarray, conn: np.ndarray, ref: np.ndarray, hist: np.ndarray, par: np.ndarray
 ) -> float:
