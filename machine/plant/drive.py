@@ -24,7 +24,7 @@ SPOOL = {"extend": 1.0, "centre": 0.0, "retract": -1.0}
 
 
 @functools.cache
-def _zeros(n: int) -> np.ndarray:
+def zero_torque(n: int) -> np.ndarray:
     """n zeros, shared: the external torque when there is none (the kernel only reads it;
     a read-only flag would make numba compile it a second time)."""
     return np.zeros(n)
@@ -189,7 +189,7 @@ class Drive:
 
     def _external(self, times: np.ndarray) -> np.ndarray:
         if not self._torque or times.size == 0:
-            return _zeros(times.shape[0])
+            return zero_torque(times.shape[0])
         out = np.zeros(times.shape[0])
         mid = times - self.dt_ns // 2  # the torque acting over each sub-step
         keep = []
@@ -202,19 +202,33 @@ class Drive:
         self._torque = keep
         return out
 
+    @property
+    def quiet(self) -> bool:
+        """True when no spool move is scheduled and no external torque is pending: an
+        advance is then one kernel call with no torque (what plant_kernel runs)."""
+        return not self._events and not self._torque
+
+    def stop_scratch(self, n: int) -> np.ndarray:
+        """The stop check's scratch for n sub-steps (written by the kernel)."""
+        if self._onto.shape[0] < 2 * n:
+            self._onto = np.empty(2 * n, dtype=np.int64)
+        return self._onto
+
     def _check_stops(self, chunk: DriveChunk) -> None:
         n = chunk.rows.shape[0]
         if n == 0:
             return
-        if self._onto.shape[0] < 2 * n:
-            self._onto = np.empty(2 * n, dtype=np.int64)
-        onto = self._onto  # written by the kernel
+        onto = self.stop_scratch(n)
         n_far, n_home, far, home = k.stop_arrivals(chunk.rows, self.cfg.cylinder.stroke_m,
                                                    self._contact["far"], self._contact["home"],
                                                    onto)
         self._contact["far"], self._contact["home"] = far, home
-        if n_far + n_home == 0:
-            return
+        if n_far + n_home:
+            self.stop_faults(chunk, onto, n_far, n_home)
+
+    def stop_faults(self, chunk: DriveChunk, onto: np.ndarray, n_far: int, n_home: int) -> None:
+        """Record an overtravel or home impact for each stop arrival (drive_kernel.
+        stop_arrivals' indices in onto) faster than the configured limit."""
         v = chunk.col(k.C_V)
         for j, i in enumerate(onto[:n_far + n_home].tolist()):
             speed = abs(v[i - 1] if i > 0 else v[i]) / self.cfg.pinion_radius_m

@@ -114,6 +114,12 @@ class Pitcher:
         self._arrivals.sort()
         return t
 
+    @property
+    def quiet(self) -> bool:
+        """True when no ball is between the wheels or on its way to them: an advance is
+        then one kernel call without a ball (what plant_kernel runs)."""
+        return not self._in_contact and not self._arrivals
+
     def advance_to(self, t_ns: int) -> PitcherChunk:
         """Integrate to the last grid time <= t_ns; ball exits are appended to `exits`."""
         n = max(0, (t_ns - self.t_ns) // self.dt_ns)

@@ -21,10 +21,14 @@ from solver.inertia import mass_properties
 from ..config.devices import CurtainSpec, GateSpec
 from ..config.machine import MachineConfig
 from ..config.pitch import RPM
-from .drive import Drive, DriveChunk
+from . import drive_kernel as dk
+from . import pitcher_kernel as pk
+from .drive import Drive, DriveChunk, zero_torque
 from .flight import Trajectory, fly
 from .pitcher import Pitcher, PitcherChunk
+from .plant_kernel import advance_quiet
 from .positioner import Positioner
+from .substeps import step_offsets
 
 
 @dataclass
@@ -73,6 +77,7 @@ class Plant:
                            pressure_pa_g, dt_ns)
         self.pitcher = Pitcher(machine.pitcher, machine.flight, rng, rpm, dt_ns)
         self.positioner = Positioner(machine.positioner, location_m)
+        self._stroke_m = machine.drive.cylinder.stroke_m
         self.t_ns = 0
         self.dt_ns = dt_ns
         self.flights: list[Flight] = []  # the ball in the air and the last shot's flights
@@ -123,9 +128,13 @@ class Plant:
     def advance_to(self, t_ns: int) -> PlantChunk:
         """Advance every part to the last grid time <= t_ns."""
         t0 = self.t_ns
-        t1 = t0 + max(0, (t_ns - t0) // self.dt_ns) * self.dt_ns
-        drive = self.drive.advance_to(t1)
-        pitch = self.pitcher.advance_to(t1)
+        n = max(0, (t_ns - t0) // self.dt_ns)
+        t1 = t0 + n * self.dt_ns
+        if n and self.drive.quiet and self.pitcher.quiet:
+            drive, pitch = self._advance_quiet(n)
+        else:
+            drive = self.drive.advance_to(t1)
+            pitch = self.pitcher.advance_to(t1)
         self.positioner.advance_to(t1)
         new = []
         fresh = self.pitcher.exit_count - self._exits_seen  # balls out in this chunk
@@ -145,6 +154,24 @@ class Plant:
             self._hit_flights = []
         self.t_ns = t1
         return PlantChunk(t0, t1, drive, pitch, tuple(new))
+
+    def _advance_quiet(self, n: int) -> tuple[DriveChunk, PitcherChunk]:
+        """Drive.advance_to and Pitcher.advance_to of n sub-steps when both are quiet, in one
+        kernel call (plant_kernel.advance_quiet: the same kernels on the same arrays)."""
+        d, w, dt_ns = self.drive, self.pitcher, self.dt_ns
+        times = self.t_ns + step_offsets(n, dt_ns)  # the same times: the chunks share them
+        rows, wrows = np.empty((n, dk.N_TRACE)), np.empty((n, pk.N_TRACE))
+        onto, contact = d.stop_scratch(n), d._contact
+        d.spool, n_far, n_home, contact["far"], contact["home"] = advance_quiet(
+            d.y, d.p, d._dt_s, d.spool, d.target, d._rate, zero_torque(n), d.p_set, rows,
+            self._stroke_m, contact["far"], contact["home"], onto,
+            w.y, w.p, w.w_set[0], w.w_set[1], w.enable, wrows)
+        d.t_ns += n * dt_ns
+        w.t_ns += n * dt_ns
+        drive = DriveChunk(times, rows)
+        if n_far + n_home:
+            d.stop_faults(drive, onto, n_far, n_home)
+        return drive, PitcherChunk(times, wrows)
 
     def apply_impact(self, t_ns: int, dt_ns: int, torque_nm: np.ndarray,
                      hit_velocity_mps: np.ndarray | None) -> Flight | None:

@@ -1,0 +1,34 @@
+"""Numba kernel: one quiet plant advance (no spool move due, no impact torque, no ball between
+the wheels) in one call: the drive's sub-steps, its stop arrivals, the wheels' sub-steps.
+
+Most of a session's milliseconds are like that (the bat at rest or swinging freely, the
+wheels spinning up or holding speed). Three kernel calls and their Python around them cost
+as much as the drive's arithmetic; here they are one call running the same kernels
+(drive_kernel.advance, drive_kernel.stop_arrivals, pitcher_kernel.advance) in the same order
+on the same arrays, so every number is the same to the bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from . import drive_kernel as dk
+from . import pitcher_kernel as pk
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def advance_quiet(y: np.ndarray, p: np.ndarray, dt: float, spool: float, target: float,
+                  rate: float, t_ext: np.ndarray, p_set: float, rows: np.ndarray,
+                  stroke: float, far: bool, home: bool, onto: np.ndarray,
+                  wy: np.ndarray, wp: np.ndarray, w1_set: float, w2_set: float, enable: bool,
+                  wrows: np.ndarray) -> tuple[float, int, int, bool, bool]:
+    """drive_kernel.advance over len(t_ext) sub-steps of dt (s) into rows, then
+    drive_kernel.stop_arrivals of those rows (stroke m, far/home contacts before, arrivals
+    into onto), then pitcher_kernel.advance of the wheels (state wy, parameters wp, no
+    ball) over as many sub-steps into wrows. Returns the final spool position and what
+    stop_arrivals returns (n_far, n_home, far, home)."""
+    s = dk.advance(y, p, dt, spool, target, rate, t_ext, p_set, rows)
+    n_far, n_home, far, home = dk.stop_arrivals(rows, stroke, far, home, onto)
+    pk.advance(wy, wp, dt, t_ext.shape[0], w1_set, w2_set, enable, False, wrows)
+    return s, n_far, n_home, far, home
