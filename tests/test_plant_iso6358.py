@@ -45,3 +45,16 @@ def test_direction_and_series() -> None:
     # two equal restrictions in series pass C / sqrt(2)
     assert series(C, C) == pytest.approx(C / math.sqrt(2))
     assert series(C, 0.0) == 0.0
+
+
+def test_zero_times_flow_is_a_zero_signed_as_the_pressures() -> None:
+    # drive_kernel.deriv takes the regulator's vent, zero at all but an over-pressure, as
+    # vent * (0.0 if p1 >= p2 else -0.0) without computing the flow: the same bits only if
+    # the flow is finite and signed + exactly when p1 >= p2 (both sides of and at equality)
+    for p1, p2 in ((7e5, 1e5), (1e5, 7e5), (1e5, 1e5), (1.01325e5, 1.013251e5), (3e5, 0.0)):
+        for zero in (0.0, -0.0):
+            f = flow(C, B, LAM, p1, T0, p2, T0)
+            want = zero * f
+            got = zero * (0.0 if p1 >= p2 else -0.0)
+            assert math.isfinite(f)
+            assert math.copysign(1.0, got) == math.copysign(1.0, want) and got == want

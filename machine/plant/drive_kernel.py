@@ -162,7 +162,11 @@ def deriv(y: np.ndarray, p: np.ndarray, spool: float, t_ext: float, p_set: float
     fill = min(max((p_set - pr) / band, 0.0), 1.0)
     vent = min(max((pr - p_set - band) / band, 0.0), 1.0)
     m_line = fill * flow(p[P_CREG], p[P_BREG], bl, p[P_PLINE], tamb, pr, tamb)
-    m_vent = vent * flow(p[P_CREG], p[P_BREG], bl, pr, tamb, patm, tamb)
+    if vent == 0.0 and pr == pr:
+        # vent * flow(...) for vent = 0: a zero, signed as the flow (+ unless pr < patm)
+        m_vent = vent * (0.0 if pr >= patm else -0.0)
+    else:
+        m_vent = vent * flow(p[P_CREG], p[P_BREG], bl, pr, tamb, patm, tamb)
     dy[Y_PR] = R_AIR * tamb * (m_line - m_vent - m_pa - m_pb) / p[P_VR]
 
     f_air = air_force(p, y)
