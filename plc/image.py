@@ -48,6 +48,18 @@ class InFrame:
             self._signals = self._layout.decode(self._data)  # type: ignore[union-attr]
         return self._signals
 
+    def fields(self, order: tuple[str, ...]) -> tuple[Any, ...]:
+        """The values `signals` gives of these signals, in order: of a frame not decoded
+        yet, unpacked from its payload without the dict of every signal."""
+        lay = self._layout
+        if self._signals is None and lay is not None:
+            data = self._data  # as long as its layout at least (load() checked)
+            word = int.from_bytes(data if len(data) == lay.length else data[:lay.length],
+                                  "little")
+            return lay.unpacker(order)(word)
+        s = self.signals
+        return tuple(s[name] for name in order)
+
     def __repr__(self) -> str:
         return f"InFrame({self.name!r}, {self.signals!r}, {self.timestamp_s!r})"
 

@@ -108,7 +108,8 @@ class FrameLayout:
     """
 
     __slots__ = ("definition", "name", "frame_id", "length", "fast", "source", "plans", "e2e",
-                 "_encode", "_decode", "_names", "_all", "_ranges", "_scope", "_packers")
+                 "_encode", "_decode", "_names", "_all", "_ranges", "_scope", "_packers",
+                 "_unpackers")
 
     def __init__(self, definition: Message) -> None:
         self.definition = definition
@@ -128,6 +129,7 @@ class FrameLayout:
         self._encode, self._decode = scope.get("encode"), scope.get("decode")
         self._scope = scope
         self._packers: dict[tuple[str, ...], Any] = {}
+        self._unpackers: dict[tuple[str, ...], Any] = {}
         self._all = frozenset(s.name for s in definition.signals)
         self._names = self._all - {CRC_SIGNAL} if self.e2e else self._all  # what a sender gives
         # what strict=True accepts without a closer look: cantools' own bounds
@@ -175,6 +177,25 @@ class FrameLayout:
             fn = self._packers[order] = self._scope.pop("pack")
         return fn
 
+    def unpacker(self, order: tuple[str, ...]) -> Any:
+        """unpack(word) -> tuple: the values decode() gives of the signals in `order`, from
+        the payload as a little-endian integer (a packable layout's; its first `length`
+        bytes), for a reader that wants a few signals of a frame thousands of times a second."""
+        fn = self._unpackers.get(order)
+        if fn is None:
+            if not self.fast or not set(order) <= self._all:
+                raise ValueError(f"{self.name}: no unpacker of {order}")
+            index = {s.name: i for i, s in enumerate(self.definition.signals)}
+            lines = []
+            for name in order:
+                i = index[name]
+                lines += _decode_lines(i, signal_plan(self.definition.signals[i]))
+            names = ", ".join(f"v{index[name]}" for name in order)
+            source = "\n".join(["def unpack(w):", *lines, f"    return ({names},)", ""])
+            exec(source, self._scope)  # noqa: S102 - as in __init__
+            fn = self._unpackers[order] = self._scope.pop("unpack")
+        return fn
+
     def encode_strict(self, values: Mapping[str, Any]) -> bytes:
         """encode() = `Message.encode(values, strict=True)`: exactly the message's signals,
         each within its range. Anything else (a choice name, a value outside) goes through
@@ -205,20 +226,25 @@ def _source(definition: Message) -> str:
     Signal i's scale, offset and numeric conversion are the names s{i}, o{i}, c{i}.
     """
     enc = _encode_lines(definition, lambda name: f"values[{name!r}]")
-    dec = []
-    for i, s in enumerate(definition.signals):
-        p = signal_plan(s)
-        if p.signed:
-            raw = f"r{i}"
-            dec += [f"    {raw} = w >> {p.start} & {p.mask}",
-                    f"    if {raw} & {-p.raw_lo}:", f"        {raw} -= {p.mask + 1}"]
-        else:
-            raw = f"(w >> {p.start} & {p.mask})"
-        dec.append(f"    v{i} = " + (raw if p.kind == IDENTITY else
-                                     f"{raw} * s{i} + o{i}" if p.kind == LINEAR else
-                                     f"c{i}.raw_to_scaled({raw}, False)"))
+    dec = [line for i, s in enumerate(definition.signals)
+           for line in _decode_lines(i, signal_plan(s))]
     fields = ", ".join(f"{s.name!r}: v{i}" for i, s in enumerate(definition.signals))
     return "\n".join([*enc, "", "def decode(w):", *dec, f"    return {{{fields}}}", ""])
+
+
+def _decode_lines(i: int, p: SignalPlan) -> list[str]:
+    """The lines that set v{i}, signal i's decoded value, from the frame word w."""
+    lines = []
+    if p.signed:
+        raw = f"r{i}"
+        lines += [f"    {raw} = w >> {p.start} & {p.mask}",
+                  f"    if {raw} & {-p.raw_lo}:", f"        {raw} -= {p.mask + 1}"]
+    else:
+        raw = f"(w >> {p.start} & {p.mask})"
+    lines.append(f"    v{i} = " + (raw if p.kind == IDENTITY else
+                                   f"{raw} * s{i} + o{i}" if p.kind == LINEAR else
+                                   f"c{i}.raw_to_scaled({raw}, False)"))
+    return lines
 
 
 @cache

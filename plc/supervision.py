@@ -18,7 +18,7 @@ from .config import GATE_CHANNELS, SWITCH_CHANNELS, PlcConfig
 from .events import Event, Kind, refused
 from .faults import Fault
 from .fieldbus import database, message, unwrap_us
-from .image import ProcessImage
+from .image import InFrame, ProcessImage
 from .states import MOVING, Command, Mode, State
 from .stillness import AngleTrack
 from .units import MS_NS as MS
@@ -32,6 +32,8 @@ STILL_BAND_DEG = 0.25  # a bat at rest: the potentiometer's noise (0.02 deg rms)
 TRACK_NS = 1_000 * MS  # angle history kept for still_for (longer than any window asked)
 _ANGLES = tuple(f"Angle{i}" for i in range(4))  # AngleSamples' and TorqueSamples' samples
 _TORQUES = tuple(f"Torque{i}" for i in range(4))
+_SATS = tuple(f"Sat{i}" for i in range(4))  # their saturation flags
+_ANGLE_FIELDS, _TORQUE_FIELDS = _ANGLES + _SATS, _TORQUES + _SATS
 SAFETY_MISSED_CYCLES = 3  # SafetyState cycles without a valid frame before SAFETY_TIMEOUT
 _SAFETY_CYCLE_NS = int(message("SafetyState").dbc.attributes["GenMsgCycleTime"].value) * MS
 # 3 cycles missed: the 4th frame after the last valid one is due; half a cycle of slack for
@@ -108,9 +110,10 @@ class Supervisor:
             "GateEdge": self._gate_edge, "CurtainCross": self._curtain,
             "SafetyState": self._safety, "RegulatorStatus": self._regulator,
             "WheelSpeeds": self._wheels, "PositionerStatus": self._positioner,
-            "FeedStatus": self._feed, "AngleSamples": self._angle,
-            "TorqueSamples": self._torque_samples,
+            "FeedStatus": self._feed,
         }
+        # the sample frames (~2500 a second): a few of their signals, unpacked (InFrame.fields)
+        self._sample_readers = {"AngleSamples": self._angle, "TorqueSamples": self._torque_samples}
 
     # ---------------------------------------------------------------- read
     def read(self, image: ProcessImage, now_ns: int) -> None:
@@ -127,7 +130,7 @@ class Supervisor:
             for rx in image.e2e_now:
                 if rx.consecutive >= limit:
                     self.e2e_failed = rx.profile.name
-        readers, beats = self._readers, self._beats
+        readers, beats, samples = self._readers, self._beats, self._sample_readers
         for f in image.received:
             name = f.name
             node = beats.get(name)
@@ -136,6 +139,13 @@ class Supervisor:
                 self._oldest = self._alive = None
                 if not self._all_seen:
                     self._all_seen = self._node_set <= self.last_seen.keys()
+                continue
+            sample = samples.get(name)
+            if sample is not None:
+                try:
+                    sample(f, now_ns)
+                except ValueError as exc:  # as below
+                    image.reject(f, str(exc))
                 continue
             reader = readers.get(name)
             if reader is not None:  # f.signals decodes the frame: only the frames read are
@@ -212,21 +222,22 @@ class Supervisor:
         self.ball_ready = bool(s["BallReady"])
         self.feed_released_ns = unwrap_us(int(s["ReleaseTime_us"]), now_ns)
 
-    def _torque_samples(self, s: dict[str, Any], now_ns: int) -> None:
-        self._torque.extend([float(s[k]) for k in _TORQUES])
+    def _torque_samples(self, f: InFrame, now_ns: int) -> None:
+        t0, t1, t2, t3, s0, s1, s2, s3 = f.fields(_TORQUE_FIELDS)
+        self._torque.extend((float(t0), float(t1), float(t2), float(t3)))
         if not self.saturated:  # latched: once set, only clear() resets it
-            self.saturated = bool(s["Sat0"] or s["Sat1"] or s["Sat2"] or s["Sat3"])
+            self.saturated = bool(s0 or s1 or s2 or s3)
 
     def _levels(self, bits: int) -> None:
         for i, ch in enumerate(SWITCH_CHANNELS):
             self.levels[ch] = bool(bits >> i & 1)
 
-    def _angle(self, s: dict[str, Any], now_ns: int) -> None:
-        vals = [float(s[k]) for k in _ANGLES]
+    def _angle(self, f: InFrame, now_ns: int) -> None:
+        a0, a1, a2, a3, s0, s1, s2, s3 = f.fields(_ANGLE_FIELDS)
+        vals = [float(a0), float(a1), float(a2), float(a3)]
         self._angles.extend(vals)
         if not self.saturated:  # latched: once set, only clear() resets it
-            self.saturated = bool(s.get("Sat0", 0) or s.get("Sat1", 0) or s.get("Sat2", 0)
-                                  or s.get("Sat3", 0))
+            self.saturated = bool(s0 or s1 or s2 or s3)
         newest = vals[-1]
         self._angle_track.add(now_ns, min(vals), max(vals))  # keeps TRACK_NS of them
         if self.angle_deg is None or abs(newest - self.angle_deg) > ANGLE_STEP_DEG:

@@ -149,3 +149,18 @@ def test_a_packer_is_encode_with_values_in_order(msg) -> None:
         assert lay.packer(order)(*[values[n] for n in order]) == lay.encode(values)
     with pytest.raises(ValueError):
         lay.packer(tuple(s.name for s in msg.signals[1:]))
+
+
+@pytest.mark.parametrize("msg", MESSAGES, ids=lambda m: m.name)
+def test_an_unpacker_is_decode_of_the_signals_in_order(msg) -> None:
+    lay = layout(msg.name)
+    rng = np.random.default_rng(msg.frame_id + 5)
+    names = [s.name for s in msg.signals]
+    for data in _random_payloads(msg.length, rng, 20):
+        order = tuple(rng.permutation(names)[:int(rng.integers(1, len(names) + 1))])
+        want = lay.decode(data)
+        got = lay.unpacker(order)(int.from_bytes(data, "little"))
+        assert got == tuple(want[n] for n in order)
+        assert [type(v) for v in got] == [type(want[n]) for n in order]
+    with pytest.raises(ValueError):
+        lay.unpacker(("NoSuchSignal",))

@@ -112,3 +112,21 @@ def test_realtime_keeps_its_period(buses) -> None:
 def test_bad_scan_time() -> None:
     with pytest.raises(ValueError, match="scan time"):
         ScanRuntime(None, Echo(), scan_ns=0)  # type: ignore[arg-type]
+
+
+def test_fields_of_a_frame_are_its_signals_in_order() -> None:
+    # the supervisor reads the sample frames through InFrame.fields: the values .signals
+    # gives, whether the frame is still undecoded (a longer payload cut as decode cuts it)
+    # or decoded already
+    image = ProcessImage(database())
+    lay = layout("AngleSamples")
+    data = lay.encode({"Angle0": -20.0, "Angle1": 12.5, "Angle2": 389.575, "Angle3": 0.0,
+                       "Seq": 7, "Sat0": 0, "Sat1": 1, "Sat2": 0, "Sat3": 0})
+    order = ("Angle3", "Angle0", "Sat1", "Seq")
+    for payload in (data, data + b"\xff"):
+        image.load([can.Message(arbitration_id=lay.frame_id, data=payload, timestamp=1.0,
+                                is_extended_id=False)])
+        frame = image.latest["AngleSamples"]
+        lazy = frame.fields(order)
+        assert lazy == tuple(frame.signals[n] for n in order) == (0.0, -20.0, 1, 7)
+        assert frame.fields(order) == lazy  # decoded by now: from the dict
