@@ -15,7 +15,6 @@ from plc.packing import layout
 
 from ..plant.plant import Plant, PlantChunk
 from .codec import Codec, limits
-from .message import data_frame
 
 INSPECT_LAST = 256  # records a device keeps for inspection (edges, releases): recent shots'
 
@@ -144,18 +143,6 @@ class Device(ABC):
     def send_data(self, codec: Codec, ready_ns: int, data: bytes) -> None:
         """send() of a payload already packed (Codec.layout.packer)."""
         self._queue(*codec.message(ready_ns, data))
-
-    def send_words(self, codec: Codec, words: list[int], ready_ns: list[int]) -> None:
-        """send_data() of each frame word (the payload as a little-endian integer) ready at
-        its time, in order: one loop, the frames send_data would make."""
-        box, push, index, count = self._outbox, heapq.heappush, self._index, self._count
-        fid, dlc, bit_ns = codec.layout.frame_id, codec.layout.length, codec.bit_time_ns
-        for word, ready in zip(words, ready_ns, strict=True):
-            t = ready + bit_ns  # as Codec.message
-            push(box, (t, fid, index, count, data_frame(t * 1e-9, fid, dlc,
-                                                        word.to_bytes(dlc, "little"))))
-            count += 1
-        self._count = count
 
     def _queue(self, t: int, msg: can.Message) -> None:
         heapq.heappush(self._outbox, (t, msg.arbitration_id, self._index, self._count, msg))

@@ -12,6 +12,7 @@ other values (`extra`) are made here.
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -25,6 +26,7 @@ from ..plant.plant import Plant, PlantChunk
 from . import sampling_kernel as sk
 from .base import Device
 from .codec import limits
+from .message import data_frame
 
 
 @dataclass(frozen=True)
@@ -220,16 +222,25 @@ class SensorBank:
     def _send_framed(self, nows: list[int], most: int) -> None:
         """Queue the frames the kernel made of this chunk's samples, every framed sensor's
         at once (each in its own outbox order: a frame's place in the bus order is its
-        time, identifier and device, whichever sensor is queued first)."""
+        time, identifier and device, whichever sensor is queued first): Device.send_data
+        of each frame word (the payload as a little-endian integer) at its ready time,
+        written out in one loop (~2700 frames a simulated second)."""
         words, ready = self.words[:, :most].tolist(), self.ready[:, :most].tolist()
-        seqs = self.seqs
+        seqs, push, frame = self.seqs, heapq.heappush, data_frame
         for i, sen in self._framed:
             n = nows[i]
             if n:
                 codec = sen._codec
                 codec.seq = seqs[i]  # the kernel counted the frames on
-                sen.send_words(codec, words[i][:n] if n < most else words[i],
-                               ready[i][:n] if n < most else ready[i])
+                box, index, count = sen._outbox, sen._index, sen._count
+                fid, dlc, bit_ns = sen._frame_format
+                for word, t in zip(words[i][:n] if n < most else words[i],
+                                   ready[i][:n] if n < most else ready[i], strict=True):
+                    t += bit_ns  # as Codec.message
+                    push(box, (t, fid, index, count,
+                               frame(t * 1e-9, fid, dlc, word.to_bytes(dlc, "little"))))
+                    count += 1
+                sen._count = count
 
 
 class SampledSensor(Device):
@@ -260,6 +271,8 @@ class SampledSensor(Device):
         self.bank = bank if bank is not None else SensorBank()
         self._index, *self.rows = self.bank.add(self)
         self._codec = codec = self.codec(frame)
+        # what a frame of it needs (_send_framed): identifier, length, one bit's time
+        self._frame_format = (codec.layout.frame_id, codec.layout.length, codec.bit_time_ns)
         self._seq = any(sig.name == "Seq" for sig in codec.msg.signals)
         self._slots = [(s.signal, s.sat, s.channel, s.sample, *limits(codec.msg, s.signal))
                        for s in slots]
