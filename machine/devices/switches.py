@@ -9,6 +9,7 @@ so the PLC can time on the edge, not on the scan that saw it.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -48,6 +49,7 @@ class SwitchTerminal(Device):
         self._bounds = [(s, s.channel, s.start_rad, s.end_rad, s.start_rad - s.hysteresis_rad,
                          s.end_rad + s.hysteresis_rad) for s in self.specs]
         self._status_next = 0
+        self._quiet = self._quiet_box(th0)
 
     def _observe(self, chunk: PlantChunk) -> None:
         t = chunk.drive.t_ns
@@ -55,7 +57,10 @@ class SwitchTerminal(Device):
             # Most chunks move the bat across no flag edge (at rest, most of a shot): the
             # trace is searched only for switches whose edge lies within its range.
             lo, hi = value_range(chunk.drive.rows, k.C_TH)
-            if lo != lo or hi != hi:  # NaN in the trace: let _edges look
+            q_ge, q_gt, q_le, q_lt = self._quiet
+            if lo >= q_ge and lo > q_gt and hi <= q_le and hi < q_lt:
+                near = []  # inside the quiet box: no switch's edge is in reach (NaN fails)
+            elif lo != lo or hi != hi:  # NaN in the trace: let _edges look
                 near = self.specs
             else:  # an edge needs an angle past the flag (out of it, when on) or on it (off)
                 level = self.level
@@ -69,12 +74,32 @@ class SwitchTerminal(Device):
                 for s in near:
                     self._edges(s, tt, th)
             self._t_prev, self._th_prev = int(t[-1]), float(chunk.drive.rows[-1, k.C_TH])
+            if near or lo < q_ge or lo <= q_gt or hi > q_le or hi >= q_lt:
+                self._quiet = self._quiet_box(self._th_prev)
         if self._pending:  # an edge switching (a few a swing)
             self._send_edges(chunk.t1_ns)
         while self._status_next <= chunk.t1_ns:
             self.send(self._status_next, "SwitchStates",
                       {"States": self._states(), "Seq": self.codec("SwitchStates").next_seq()})
             self._status_next += self._status_ns
+
+    def _quiet_box(self, th: float) -> tuple[float, float, float, float]:
+        """(ge, gt, le, lt): a chunk whose angles lie in lo..hi with lo >= ge, lo > gt,
+        hi <= le and hi < lt brings no switch an edge, at the levels now and the bat at th
+        (rad): inside every flag that is on (within its hysteresis), on th's side of every
+        flag that is off. An empty box (nothing passes) when th is on a flag that is off."""
+        inf = math.inf
+        ge, gt, le, lt = -inf, -inf, inf, inf
+        for _, ch, on_lo, on_hi, off_lo, off_hi in self._bounds:
+            if self.level[ch]:  # _observe's test (lo < off_lo or hi > off_hi) never holds
+                ge, le = max(ge, off_lo), min(le, off_hi)
+            elif th < on_lo:  # ... nor (hi >= on_lo and lo <= on_hi)
+                lt = min(lt, on_lo)
+            elif th > on_hi:
+                gt = max(gt, on_hi)
+            else:
+                return inf, inf, -inf, -inf
+        return ge, gt, le, lt
 
     def _send_edges(self, t1_ns: int) -> None:
         """Queue the SwitchEdge of every output that has switched by t1_ns."""
