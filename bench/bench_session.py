@@ -85,10 +85,15 @@ def run_session(shots: int, interface: str, verbose: bool) -> dict:
     bat, ball = load_bat("ash"), load_ball("traditional")
     cfg = plc_config(calibrate(machine, bat), machine, bat)
     meta = {"bat": "ash", "ball": "traditional", "machine": "default", "seed": "0"}
-    # One shot first, not timed: numba's kernels compiled or loaded from the cache, every
-    # frame's codec built, as in both versions' first shot
-    with Session(machine, bat, ball, cfg, seed=1, interface=interface) as s:
-        s.shot(1, ShotPlan(700.0, 22.0, 27.0))
+    # One shot first, not timed, logged as the timed ones are: numba's kernels (the log's
+    # too) compiled or loaded from the cache, every frame's codec built, as in both
+    # versions' first shot; a fresh tree's first compile is not timed
+    with tempfile.TemporaryDirectory() as tmp:
+        rec = open_session_log(Path(tmp), meta, bat, ball, machine, cfg)
+        with rec, Session(machine, bat, ball, cfg, seed=1, on_frame=rec.can_frame,
+                          interface=interface) as s:
+            rec.attach_session(s)
+            rec.shot(s, s.shot(1, ShotPlan(700.0, 22.0, 27.0)))
     with tempfile.TemporaryDirectory() as tmp:
         rec = open_session_log(Path(tmp), meta, bat, ball, machine, cfg)
         rtf = []
