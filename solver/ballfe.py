@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from . import ballfe_element as el
 from . import ballfe_kernels as kn
 from . import ballfe_setup as setup
 from .ball import Ball
-from .ballmesh import ball_mesh
+from .ballmesh import BallMesh, ball_mesh
 from .errors import ModelError, SolverError
 from .target import ModalTarget
 
@@ -185,6 +186,52 @@ def _time_limit(ball: Ball, closing: float, opts: FEOptions) -> float:
     return min(25.0 * t_relaxed + 0.1 * ball.radius_m / closing, MAX_TIME_S)
 
 
+@dataclass(frozen=True)
+class _Prepared:
+    """What impact() needs of a ball, mesh and options before the run (arrays read-only):
+    the same for every impact of them, so made once (see _prepared)."""
+
+    grid: BallMesh
+    par: np.ndarray  # the kernel's material vector
+    x0: np.ndarray  # (nn, 2) start coordinates (m), the lowest node just clear of w0
+    mass: np.ndarray  # (nn,) lumped nodal masses (kg/rad)
+    on_axis: np.ndarray  # (nn,) bool
+    ref: np.ndarray  # (ne, N_REF) reference data
+    dt0: float  # the largest stable step (s) times tssfac
+    kpen: np.ndarray  # (ns,) contact penalty stiffness (N/m/rad)
+    conn: np.ndarray  # chunked connectivity
+    ref_chunked: np.ndarray  # chunked reference data
+    state0: np.ndarray  # chunked element state of the unstrained ball
+
+
+# A sweep runs one ball, mesh and options at many points: about 3 ms of set-up an impact
+# that depends on nothing else (the bat's surface starts at w0 = 0, so one entry serves).
+@lru_cache(maxsize=16)
+def _prepared(ball: Ball, mesh: str, opts: FEOptions, w0_m: float) -> _Prepared:
+    """The run's set-up for a ball, mesh level, options and starting surface position w0 (m)."""
+    grid = ball_mesh(ball.radius_m, mesh)
+    par = setup.material_vector(
+        ball, grid, opts.bulk_linear, opts.bulk_quadratic, opts.jacobian_min
+    )
+    x = np.array(grid.nodes, dtype=np.float64)
+    x[:, 1] += w0_m + ball.radius_m * (1.0 + opts.gap_fraction)  # lowest node just clear
+    mass = grid.lumped_mass(ball.mass_kg)
+    on_axis = np.zeros(grid.n_nodes, dtype=np.bool_)
+    on_axis[grid.axis] = True
+    ref = setup.reference_data(
+        x, grid.elements, par, opts.hourglass_stiffness, opts.hourglass_viscosity
+    )
+    dt0 = opts.tssfac * setup.stable_step(x, grid.elements, ref, par)
+    kpen = opts.penalty_scale * mass[grid.surface] / dt0**2
+    cbar, hist = setup.fresh_state(grid.n_elements)
+    prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen,
+                     el.chunked_conn(grid.elements), el.chunked(ref),
+                     el.chunked(np.hstack([cbar, hist])))
+    for arr in (par, x, mass, on_axis, ref, kpen, prep.conn, prep.ref_chunked, prep.state0):
+        arr.setflags(write=False)
+    return prep
+
+
 def impact(
     ball: Ball,
     speed_m_s: float,
@@ -200,24 +247,18 @@ def impact(
     """
     closing = _approach_speed(ball, speed_m_s, target)
     opts = options or FEOptions()
-    grid = ball_mesh(ball.radius_m, mesh)
-    par = setup.material_vector(
-        ball, grid, opts.bulk_linear, opts.bulk_quadratic, opts.jacobian_min
-    )
+    prep = _prepared(ball, mesh, opts, target.w0_m)
+    grid, par = prep.grid, prep.par.copy()
     speed = float(speed_m_s)
 
-    x = np.array(grid.nodes, dtype=np.float64)
-    x[:, 1] += target.w0_m + ball.radius_m * (1.0 + opts.gap_fraction)  # lowest node just clear
+    x = prep.x0.copy()
     v = np.zeros_like(x)
     v[:, 1] = -speed
-    mass = grid.lumped_mass(ball.mass_kg)
-    on_axis = np.zeros(grid.n_nodes, dtype=np.bool_)
-    on_axis[grid.axis] = True
-    ref = setup.reference_data(
-        x, grid.elements, par, opts.hourglass_stiffness, opts.hourglass_viscosity
-    )
-    dt0 = opts.tssfac * setup.stable_step(x, grid.elements, ref, par)
-    kpen = opts.penalty_scale * mass[grid.surface] / dt0**2
+    mass = prep.mass.copy()
+    on_axis = prep.on_axis.copy()
+    ref = prep.ref.copy()  # writable, as the kernels were compiled for
+    dt0 = prep.dt0
+    kpen = prep.kpen.copy()
 
     ctl = np.zeros(kn.N_CTL)
     ctl[kn.C_DT0] = dt0
@@ -227,8 +268,7 @@ def impact(
     ctl[kn.C_QUIET] = opts.quiet_steps
 
     ne = grid.n_elements
-    cbar, hist = setup.fresh_state(ne)
-    state = el.chunked(np.hstack([cbar, hist]))
+    state = prep.state0.copy()
     q = np.array(target.q0)
     qd = np.array(target.qd0)
     bufs = [np.zeros(opts.n_samples) for _ in range(4)]
@@ -238,8 +278,8 @@ def impact(
         v,
         mass,
         on_axis,
-        el.chunked_conn(grid.elements),
-        el.chunked(ref),
+        prep.conn.copy(),
+        prep.ref_chunked.copy(),
         state,
         par,
         np.empty(el.N_GEO * el.CHUNK),
