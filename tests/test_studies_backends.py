@@ -233,3 +233,21 @@ def test_runs_hold_each_point_once_one_bat_each_largest_first() -> None:
     # at most 1/12 of a worker's share, rounded up; largest first
     assert max(map(len, chunks)) == -(-len(pts) // (12 * 2))
     assert [len(c) for c in chunks] == sorted(map(len, chunks), reverse=True)
+
+
+def test_runs_keep_the_points_of_one_modal_model_together() -> None:
+    # A sweep at two swing speeds visits each location twice: both points of a location go
+    # to one run, one after the other, so that the worker builds that modal model once.
+    ash = load_bat("ash")
+    grid = range(450, 801, 10)
+    pts = [ImpactPoint(ash, TRAD, x * 1e-3, s, 27.0, "default") for s in (13.0, 31.0)
+           for x in grid]
+    chunks = runs(pts, 2)
+    assert sorted(i for c in chunks for i in c) == list(range(len(pts)))
+    where = {i: (k, c.index(i)) for k, c in enumerate(chunks) for i in c}
+    n = len(grid)
+    for i in range(n):
+        (run_a, at_a), (run_b, at_b) = where[i], where[i + n]
+        assert run_a == run_b and at_b == at_a + 1
+    # no run over 1/12 of a worker's share (rounded up) when no model alone is larger
+    assert max(map(len, chunks)) <= -(-len(pts) // (12 * 2))

@@ -132,9 +132,39 @@ def _model(point: Any) -> Any:
     return model
 
 
+def _modal_key(point: Any) -> Any:
+    """What points share a bat's modal model by (solver.batmodal's cache): the location and
+    the pivot (None for a wall point)."""
+    if not hasattr(point, "location_m"):
+        return None
+    grip = getattr(point, "grip", None)
+    try:
+        hash(grip)
+    except TypeError:
+        grip = id(grip)
+    return point.location_m, grip
+
+
+def _cut(indices: list[int], points: Sequence[Any], size: int) -> list[list[int]]:
+    """One bat's point indices in runs of about `size`, never splitting the points of one
+    modal model (a sweep at two speeds visits each location twice), each model's points
+    where its first point was."""
+    models: dict[Any, list[int]] = {}
+    for i in indices:
+        models.setdefault(_modal_key(points[i]), []).append(i)
+    out: list[list[int]] = [[]]
+    for same in models.values():
+        if len(out[-1]) + len(same) > size and out[-1]:
+            out.append([])
+        out[-1].extend(same)
+    return out
+
+
 def runs(points: Sequence[Any], workers: int) -> list[list[int]]:
     """The indices of points cut into runs of one model (bat), each at most about 1/12 of a
-    worker's share, largest first: each run goes to one worker whole."""
+    worker's share, largest first: each run goes to one worker whole. Within a bat's points,
+    those at one location (and pivot) are consecutive, so that a worker builds the bat's
+    modal model there once and its cache (solver.batmodal) serves the others."""
     groups: dict[Any, list[int]] = {}
     for i, p in enumerate(points):
         groups.setdefault((type(p).__name__, _model(p), getattr(p, "mesh", None)), []).append(i)
@@ -142,7 +172,7 @@ def runs(points: Sequence[Any], workers: int) -> list[list[int]]:
     # twelfth of its share. A run costs one round trip and one pickled bat (pickle stores a
     # bat shared by a run's points once); a worker sets a bat up once for its runs in a row.
     size = max(1, math.ceil(len(points) / (RUNS_PER_WORKER * workers)))
-    out = [g[k:k + size] for g in groups.values() for k in range(0, len(g), size)]
+    out = [run for g in groups.values() for run in _cut(g, points, size)]
     return sorted(out, key=len, reverse=True)  # stable: a bat's runs stay together
 
 
