@@ -53,14 +53,17 @@ def moment_matrix(modal: BatModal) -> np.ndarray:
     x = modal.beam.x
     n = len(x)
     out = np.zeros((n, 2 * n))
-    count = np.zeros(n)
     ke = element_stiffnesses(np.diff(x), modal.beam.EI, modal.beam.kGA)
-    for e in range(n - 1):
-        dofs = slice(2 * e, 2 * e + 4)
-        out[e, dofs] -= ke[e, 1]  # moment on the element's left end, sign to internal moment
-        out[e + 1, dofs] += ke[e, 3]
-        count[e] += 1
-        count[e + 1] += 1
+    # Row e takes element e-1's right-end row, then minus element e's left-end row (the
+    # moment on its left end, sign to internal moment): in that order, as an element loop
+    # would add them. The rows of one element are written at once, through a strided view
+    # of out's element blocks (row e, DOFs 2e..2e+3).
+    e = np.arange(n - 1)
+    cols = 2 * e[:, None] + np.arange(4)[None, :]
+    out[e[:, None] + 1, cols] += ke[:, 3]
+    out[e[:, None], cols] -= ke[:, 1]
+    count = np.full(n, 2.0)
+    count[[0, -1]] = 1.0
     return out / count[:, None]
 
 
