@@ -179,8 +179,13 @@ def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarra
     if maps.damped is None:
         modal_history(target.omega_rad_s, target.zeta, target.phi, target.q0, target.qd0, t,
                       force, q, qd)
-        qdd = (-(modal.omega**2)[None, :] * q - 2.0 * (target.zeta * modal.omega)[None, :] * qd
-               - np.outer(force, target.phi))
+        # qdd = -omega^2 q - 2 zeta omega q' - F phi, term by term in place (two (nt, nm)
+        # arrays instead of five: each is fresh memory, and page faults cost more than the
+        # arithmetic).
+        qdd = np.multiply(-(modal.omega**2)[None, :], q)
+        term = np.multiply(2.0 * (target.zeta * modal.omega)[None, :], qd)
+        np.subtract(qdd, term, out=qdd)
+        np.subtract(qdd, np.outer(force, target.phi, out=term), out=qdd)
         # At the pinned DOF the equation of motion reads K u + M u'' = R, the force the pin
         # exerts on the bat (+z, the swing direction; the ball pushes along -z). The modal
         # damping is the shell modes', whose DOFs do not touch the pivot's: no C u' term.
@@ -188,10 +193,16 @@ def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarra
     else:
         _damped_history(maps.damped, target.phi, target.q0, target.qd0, t, force, q, qd)
         reaction = q @ maps.pivot_q + qd @ maps.pivot_qd
-    stress = np.abs(q @ maps.stress_q.T).max(axis=0)
-    core = stress if modal.bat.sleeves == () else np.abs(q @ maps.core_stress_q.T).max(axis=0)
+    stress = _peak_abs(q, maps.stress_q)
+    core = stress if modal.bat.sleeves == () else _peak_abs(q, maps.core_stress_q)
     return BatResponse(t, reaction, modal.beam.x, stress, q[-1].copy(), qd[-1].copy(), core,
                        response_ledger(modal, target.phi, t, force, q, qd))
+
+
+def _peak_abs(q: np.ndarray, per_q: np.ndarray) -> np.ndarray:
+    """(n_nodes,) max over time of |q per_q^T|: the history of each node's stress, peaked."""
+    history = q @ per_q.T
+    return np.abs(history, out=history).max(axis=0)
 
 
 def _damped_history(d: DampedModes, phi: np.ndarray, q0: np.ndarray, qd0: np.ndarray,
