@@ -10,6 +10,7 @@ import pytest
 from machine.studies import blas
 from machine.studies.backends import (
     PINNED_ENV,
+    WORKER_MALLOC_ENV,
     DaskPool,
     LocalPool,
     _mismatch,
@@ -196,13 +197,21 @@ def test_a_task_holds_blas_to_one_thread_and_restores_it(serial, monkeypatch) ->
 def test_pool_pins_its_workers_and_restores_the_parent(monkeypatch) -> None:
     monkeypatch.setenv("OMP_NUM_THREADS", "3")
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    for name in WORKER_MALLOC_ENV:
+        monkeypatch.delenv(name, raising=False)
     pool = LocalPool(1)
     try:
         (_, o), = list(pool.map_unordered([POINTS[-1]]))  # runs: the worker is pinned
         assert o["peak_force_N"] > 0
+        # the worker's malloc keeps its arrays on the heap (set before its C library starts)
+        names = list(WORKER_MALLOC_ENV)
+        got = dict(zip(names, (v for _, v in sorted(pool.map_unordered(names, os.getenv))),
+                       strict=True))
+        assert got == WORKER_MALLOC_ENV
     finally:
         pool.close()
     assert os.environ["OMP_NUM_THREADS"] == "3" and "OPENBLAS_NUM_THREADS" not in os.environ
+    assert not set(WORKER_MALLOC_ENV) & set(os.environ)
 
 
 def test_a_failing_point_is_named() -> None:

@@ -41,6 +41,14 @@ from .errors import ClusterError
 from .points import Outcome, Point, evaluate
 
 PINNED_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# glibc's malloc gives each array above 128 kB fresh pages from the OS and returns them when
+# freed; an impact makes and drops dozens of such arrays (histories of ~1000 samples x 60
+# modes), so a worker spent ~600 page faults an impact zeroing memory it had just had. Below
+# 32 MB every array comes from the heap, which keeps up to 128 MB it could return: 1.5 ms of
+# a 30 ms impact here. Read when the fork server (or a spawned worker) starts; other C
+# libraries ignore these names. Allocation moves no result: only where arrays live.
+WORKER_MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20),
+                     "MALLOC_TRIM_THRESHOLD_": str(128 << 20)}
 RUNS_PER_WORKER = 12
 
 
@@ -184,9 +192,11 @@ def _evaluate_run(points: Sequence[Point]) -> list[Outcome]:
 
 @contextlib.contextmanager
 def _pinned_environ() -> Iterator[None]:
-    """os.environ with BLAS pinned to one thread, restored afterwards."""
-    saved = {k: os.environ.get(k) for k in PINNED_ENV}
-    os.environ.update(PINNED_ENV)
+    """os.environ with BLAS pinned to one thread (and the workers' malloc settings),
+    restored afterwards."""
+    env = {**PINNED_ENV, **WORKER_MALLOC_ENV}
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
     try:
         yield
     finally:
