@@ -25,7 +25,7 @@ from .batmodal import CACHE_SIZE, BatModal, bat_modal
 from .batresponse_kernels import complex_mode_history, modal_history
 from .beam import element_stiffnesses
 from .grip import Grip
-from .section import layers, section
+from .section import Layer, Section, layers, section
 
 
 @dataclass(frozen=True)
@@ -67,16 +67,17 @@ def moment_matrix(modal: BatModal) -> np.ndarray:
     return out / count[:, None]
 
 
-def outer_fibre_factor(modal: BatModal, layer: int = -1) -> np.ndarray:
+def outer_fibre_factor(modal: BatModal, layer: int = -1, sec: Section | None = None,
+                       stack: list[Layer] | None = None) -> np.ndarray:
     """(n_nodes,) stress per unit moment (1/m^3) at a layer's outer fibre: E r_out / EI.
 
     layer -1 is the outermost present at each node (a sleeve where it covers the bat, the
     core beyond it: a sleeve's layer has zero thickness and modulus outside its extent), 0
-    the core (the wood).
+    the core (the wood). sec, stack: the section and layers at the beam's nodes, if made.
     """
     x = modal.beam.x
-    sec = section(modal.bat, x)
-    stack = layers(modal.bat, x)
+    sec = section(modal.bat, x) if sec is None else sec
+    stack = layers(modal.bat, x) if stack is None else stack
     if layer != -1:
         return stack[layer].E * stack[layer].r_outer / sec.EI
     e, r = stack[0].E, stack[0].r_outer
@@ -156,8 +157,10 @@ def _maps(modal: BatModal) -> ResponseMaps:
     full_shapes = np.zeros((modal.K_full.shape[0], nm))
     full_shapes[free] = modal.shapes
     mom = moment_matrix(modal) @ full_shapes[:nbeam]  # (n_nodes, nm)
-    stress = mom * outer_fibre_factor(modal)[:, None]
-    core = mom * outer_fibre_factor(modal, 0)[:, None]
+    # Made once for both layers: a braided sleeve's moduli cost ~12 ms at the beam's nodes.
+    sec, stack = section(modal.bat, modal.beam.x), layers(modal.bat, modal.beam.x)
+    stress = mom * outer_fibre_factor(modal, sec=sec, stack=stack)[:, None]
+    core = mom * outer_fibre_factor(modal, 0, sec=sec, stack=stack)[:, None]
     if modal.grip is None:
         return ResponseMaps(modal.K_full[p, free] @ modal.shapes, np.zeros(nm),
                             modal.M_full[p, free] @ modal.shapes, stress, core)
