@@ -260,3 +260,20 @@ def test_runs_keep_the_points_of_one_modal_model_together() -> None:
         assert run_a == run_b and at_b == at_a + 1
     # no run over 1/12 of a worker's share (rounded up) when no model alone is larger
     assert max(map(len, chunks)) <= -(-len(pts) // (12 * 2))
+
+
+def test_a_batch_ends_on_runs_of_one_modal_model() -> None:
+    # Runs of three locations (six points) first; the last two workers' runs' worth of
+    # points in runs of one location each, so that no worker waits a whole run for the
+    # other at the end of the batch.
+    ash = load_bat("ash")
+    pts = [ImpactPoint(ash, TRAD, x * 1e-3, s, 27.0, "default") for s in (13.0, 31.0)
+           for x in range(450, 801, 5)]
+    chunks = runs(pts, 2)
+    assert sorted(i for c in chunks for i in c) == list(range(len(pts)))
+    locations = [len({pts[i].location_m for i in c}) for c in chunks]
+    assert locations[0] == 3 and locations[-1] == 1
+    size = -(-len(pts) // (12 * 2))
+    singles = [c for c, n in zip(chunks, locations, strict=True) if n == 1]
+    assert sum(map(len, singles)) >= 2 * size  # two workers' last runs' worth
+    assert locations == sorted(locations, reverse=True)  # the short runs come last

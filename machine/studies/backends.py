@@ -168,6 +168,20 @@ def _cut(indices: list[int], points: Sequence[Any], size: int) -> list[list[int]
     return out
 
 
+def _tail(runs_: list[list[int]], points: Sequence[Any], workers: int,
+          size: int) -> list[list[int]]:
+    """runs_ (largest first) with the last ~`workers` runs' worth of points re-cut into runs of
+    one modal model each, so that a batch ends on short runs and no worker waits long for
+    the others' last run (a point or two, not a twelfth of a share)."""
+    head = list(runs_)
+    tail: list[list[int]] = []
+    while head and sum(map(len, tail)) < workers * size:
+        tail.insert(0, head.pop())
+    # each run holds one bat: cut them one by one
+    return head + sorted((r for run in tail for r in _cut(run, points, 1)), key=len,
+                         reverse=True)
+
+
 def runs(points: Sequence[Any], workers: int) -> list[list[int]]:
     """The indices of points cut into runs of one model (bat), each at most about 1/12 of a
     worker's share, largest first: each run goes to one worker whole. Within a bat's points,
@@ -181,7 +195,8 @@ def runs(points: Sequence[Any], workers: int) -> list[list[int]]:
     # bat shared by a run's points once); a worker sets a bat up once for its runs in a row.
     size = max(1, math.ceil(len(points) / (RUNS_PER_WORKER * workers)))
     out = [run for g in groups.values() for run in _cut(g, points, size)]
-    return sorted(out, key=len, reverse=True)  # stable: a bat's runs stay together
+    # stable: a bat's runs stay together
+    return _tail(sorted(out, key=len, reverse=True), points, workers, size)
 
 
 def _evaluate_run(points: Sequence[Point]) -> list[Outcome]:
