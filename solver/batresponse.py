@@ -25,7 +25,7 @@ from .batmodal import CACHE_SIZE, BatModal, bat_modal
 from .batresponse_kernels import complex_mode_history, modal_history
 from .beam import element_stiffnesses
 from .grip import Grip
-from .section import layers, section
+from .section import Layer, Section, layers, section
 
 
 @dataclass(frozen=True)
@@ -53,27 +53,31 @@ def moment_matrix(modal: BatModal) -> np.ndarray:
     x = modal.beam.x
     n = len(x)
     out = np.zeros((n, 2 * n))
-    count = np.zeros(n)
     ke = element_stiffnesses(np.diff(x), modal.beam.EI, modal.beam.kGA)
-    for e in range(n - 1):
-        dofs = slice(2 * e, 2 * e + 4)
-        out[e, dofs] -= ke[e, 1]  # moment on the element's left end, sign to internal moment
-        out[e + 1, dofs] += ke[e, 3]
-        count[e] += 1
-        count[e + 1] += 1
+    # Row e takes element e-1's right-end row, then minus element e's left-end row (the
+    # moment on its left end, sign to internal moment): in that order, as an element loop
+    # would add them. The rows of one element are written at once, through a strided view
+    # of out's element blocks (row e, DOFs 2e..2e+3).
+    e = np.arange(n - 1)
+    cols = 2 * e[:, None] + np.arange(4)[None, :]
+    out[e[:, None] + 1, cols] += ke[:, 3]
+    out[e[:, None], cols] -= ke[:, 1]
+    count = np.full(n, 2.0)
+    count[[0, -1]] = 1.0
     return out / count[:, None]
 
 
-def outer_fibre_factor(modal: BatModal, layer: int = -1) -> np.ndarray:
+def outer_fibre_factor(modal: BatModal, layer: int = -1, sec: Section | None = None,
+                       stack: list[Layer] | None = None) -> np.ndarray:
     """(n_nodes,) stress per unit moment (1/m^3) at a layer's outer fibre: E r_out / EI.
 
     layer -1 is the outermost present at each node (a sleeve where it covers the bat, the
     core beyond it: a sleeve's layer has zero thickness and modulus outside its extent), 0
-    the core (the wood).
+    the core (the wood). sec, stack: the section and layers at the beam's nodes, if made.
     """
     x = modal.beam.x
-    sec = section(modal.bat, x)
-    stack = layers(modal.bat, x)
+    sec = section(modal.bat, x) if sec is None else sec
+    stack = layers(modal.bat, x) if stack is None else stack
     if layer != -1:
         return stack[layer].E * stack[layer].r_outer / sec.EI
     e, r = stack[0].E, stack[0].r_outer
@@ -153,8 +157,10 @@ def _maps(modal: BatModal) -> ResponseMaps:
     full_shapes = np.zeros((modal.K_full.shape[0], nm))
     full_shapes[free] = modal.shapes
     mom = moment_matrix(modal) @ full_shapes[:nbeam]  # (n_nodes, nm)
-    stress = mom * outer_fibre_factor(modal)[:, None]
-    core = mom * outer_fibre_factor(modal, 0)[:, None]
+    # Made once for both layers: a braided sleeve's moduli cost ~12 ms at the beam's nodes.
+    sec, stack = section(modal.bat, modal.beam.x), layers(modal.bat, modal.beam.x)
+    stress = mom * outer_fibre_factor(modal, sec=sec, stack=stack)[:, None]
+    core = mom * outer_fibre_factor(modal, 0, sec=sec, stack=stack)[:, None]
     if modal.grip is None:
         return ResponseMaps(modal.K_full[p, free] @ modal.shapes, np.zeros(nm),
                             modal.M_full[p, free] @ modal.shapes, stress, core)
@@ -176,8 +182,13 @@ def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarra
     if maps.damped is None:
         modal_history(target.omega_rad_s, target.zeta, target.phi, target.q0, target.qd0, t,
                       force, q, qd)
-        qdd = (-(modal.omega**2)[None, :] * q - 2.0 * (target.zeta * modal.omega)[None, :] * qd
-               - np.outer(force, target.phi))
+        # qdd = -omega^2 q - 2 zeta omega q' - F phi, term by term in place (two (nt, nm)
+        # arrays instead of five: each is fresh memory, and page faults cost more than the
+        # arithmetic).
+        qdd = np.multiply(-(modal.omega**2)[None, :], q)
+        term = np.multiply(2.0 * (target.zeta * modal.omega)[None, :], qd)
+        np.subtract(qdd, term, out=qdd)
+        np.subtract(qdd, np.outer(force, target.phi, out=term), out=qdd)
         # At the pinned DOF the equation of motion reads K u + M u'' = R, the force the pin
         # exerts on the bat (+z, the swing direction; the ball pushes along -z). The modal
         # damping is the shell modes', whose DOFs do not touch the pivot's: no C u' term.
@@ -185,10 +196,16 @@ def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarra
     else:
         _damped_history(maps.damped, target.phi, target.q0, target.qd0, t, force, q, qd)
         reaction = q @ maps.pivot_q + qd @ maps.pivot_qd
-    stress = np.abs(q @ maps.stress_q.T).max(axis=0)
-    core = stress if modal.bat.sleeves == () else np.abs(q @ maps.core_stress_q.T).max(axis=0)
+    stress = _peak_abs(q, maps.stress_q)
+    core = stress if modal.bat.sleeves == () else _peak_abs(q, maps.core_stress_q)
     return BatResponse(t, reaction, modal.beam.x, stress, q[-1].copy(), qd[-1].copy(), core,
                        response_ledger(modal, target.phi, t, force, q, qd))
+
+
+def _peak_abs(q: np.ndarray, per_q: np.ndarray) -> np.ndarray:
+    """(n_nodes,) max over time of |q per_q^T|: the history of each node's stress, peaked."""
+    history = q @ per_q.T
+    return np.abs(history, out=history).max(axis=0)
 
 
 def _damped_history(d: DampedModes, phi: np.ndarray, q0: np.ndarray, qd0: np.ndarray,

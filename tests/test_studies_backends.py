@@ -10,6 +10,7 @@ import pytest
 from machine.studies import blas
 from machine.studies.backends import (
     PINNED_ENV,
+    WORKER_MALLOC_ENV,
     DaskPool,
     LocalPool,
     _mismatch,
@@ -196,13 +197,21 @@ def test_a_task_holds_blas_to_one_thread_and_restores_it(serial, monkeypatch) ->
 def test_pool_pins_its_workers_and_restores_the_parent(monkeypatch) -> None:
     monkeypatch.setenv("OMP_NUM_THREADS", "3")
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    for name in WORKER_MALLOC_ENV:
+        monkeypatch.delenv(name, raising=False)
     pool = LocalPool(1)
     try:
         (_, o), = list(pool.map_unordered([POINTS[-1]]))  # runs: the worker is pinned
         assert o["peak_force_N"] > 0
+        # the worker's malloc keeps its arrays on the heap (set before its C library starts)
+        names = list(WORKER_MALLOC_ENV)
+        got = dict(zip(names, (v for _, v in sorted(pool.map_unordered(names, os.getenv))),
+                       strict=True))
+        assert got == WORKER_MALLOC_ENV
     finally:
         pool.close()
     assert os.environ["OMP_NUM_THREADS"] == "3" and "OPENBLAS_NUM_THREADS" not in os.environ
+    assert not set(WORKER_MALLOC_ENV) & set(os.environ)
 
 
 def test_a_failing_point_is_named() -> None:
@@ -233,3 +242,38 @@ def test_runs_hold_each_point_once_one_bat_each_largest_first() -> None:
     # at most 1/12 of a worker's share, rounded up; largest first
     assert max(map(len, chunks)) == -(-len(pts) // (12 * 2))
     assert [len(c) for c in chunks] == sorted(map(len, chunks), reverse=True)
+
+
+def test_runs_keep_the_points_of_one_modal_model_together() -> None:
+    # A sweep at two swing speeds visits each location twice: both points of a location go
+    # to one run, one after the other, so that the worker builds that modal model once.
+    ash = load_bat("ash")
+    grid = range(450, 801, 10)
+    pts = [ImpactPoint(ash, TRAD, x * 1e-3, s, 27.0, "default") for s in (13.0, 31.0)
+           for x in grid]
+    chunks = runs(pts, 2)
+    assert sorted(i for c in chunks for i in c) == list(range(len(pts)))
+    where = {i: (k, c.index(i)) for k, c in enumerate(chunks) for i in c}
+    n = len(grid)
+    for i in range(n):
+        (run_a, at_a), (run_b, at_b) = where[i], where[i + n]
+        assert run_a == run_b and at_b == at_a + 1
+    # no run over 1/12 of a worker's share (rounded up) when no model alone is larger
+    assert max(map(len, chunks)) <= -(-len(pts) // (12 * 2))
+
+
+def test_a_batch_ends_on_runs_of_one_modal_model() -> None:
+    # Runs of three locations (six points) first; the last two workers' runs' worth of
+    # points in runs of one location each, so that no worker waits a whole run for the
+    # other at the end of the batch.
+    ash = load_bat("ash")
+    pts = [ImpactPoint(ash, TRAD, x * 1e-3, s, 27.0, "default") for s in (13.0, 31.0)
+           for x in range(450, 801, 5)]
+    chunks = runs(pts, 2)
+    assert sorted(i for c in chunks for i in c) == list(range(len(pts)))
+    locations = [len({pts[i].location_m for i in c}) for c in chunks]
+    assert locations[0] == 3 and locations[-1] == 1
+    size = -(-len(pts) // (12 * 2))
+    singles = [c for c, n in zip(chunks, locations, strict=True) if n == 1]
+    assert sum(map(len, singles)) >= 2 * size  # two workers' last runs' worth
+    assert locations == sorted(locations, reverse=True)  # the short runs come last

@@ -41,6 +41,14 @@ from .errors import ClusterError
 from .points import Outcome, Point, evaluate
 
 PINNED_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# glibc's malloc gives each array above 128 kB fresh pages from the OS and returns them when
+# freed; an impact makes and drops dozens of such arrays (histories of ~1000 samples x 60
+# modes), so a worker spent ~600 page faults an impact zeroing memory it had just had. Below
+# 32 MB every array comes from the heap, which keeps up to 128 MB it could return: 1.5 ms of
+# a 30 ms impact here. Read when the fork server (or a spawned worker) starts; other C
+# libraries ignore these names. Allocation moves no result: only where arrays live.
+WORKER_MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20),
+                     "MALLOC_TRIM_THRESHOLD_": str(128 << 20)}
 RUNS_PER_WORKER = 12
 
 
@@ -132,9 +140,53 @@ def _model(point: Any) -> Any:
     return model
 
 
+def _modal_key(point: Any) -> Any:
+    """What points share a bat's modal model by (solver.batmodal's cache): the location and
+    the pivot (None for a wall point)."""
+    if not hasattr(point, "location_m"):
+        return None
+    grip = getattr(point, "grip", None)
+    try:
+        hash(grip)
+    except TypeError:
+        grip = id(grip)
+    return point.location_m, grip
+
+
+def _cut(indices: list[int], points: Sequence[Any], size: int) -> list[list[int]]:
+    """One bat's point indices in runs of about `size`, never splitting the points of one
+    modal model (a sweep at two speeds visits each location twice), each model's points
+    where its first point was."""
+    models: dict[Any, list[int]] = {}
+    for i in indices:
+        models.setdefault(_modal_key(points[i]), []).append(i)
+    out: list[list[int]] = [[]]
+    for same in models.values():
+        if len(out[-1]) + len(same) > size and out[-1]:
+            out.append([])
+        out[-1].extend(same)
+    return out
+
+
+def _tail(runs_: list[list[int]], points: Sequence[Any], workers: int,
+          size: int) -> list[list[int]]:
+    """runs_ (largest first) with the last ~`workers` runs' worth of points re-cut into runs of
+    one modal model each, so that a batch ends on short runs and no worker waits long for
+    the others' last run (a point or two, not a twelfth of a share)."""
+    head = list(runs_)
+    tail: list[list[int]] = []
+    while head and sum(map(len, tail)) < workers * size:
+        tail.insert(0, head.pop())
+    # each run holds one bat: cut them one by one
+    return head + sorted((r for run in tail for r in _cut(run, points, 1)), key=len,
+                         reverse=True)
+
+
 def runs(points: Sequence[Any], workers: int) -> list[list[int]]:
     """The indices of points cut into runs of one model (bat), each at most about 1/12 of a
-    worker's share, largest first: each run goes to one worker whole."""
+    worker's share, largest first: each run goes to one worker whole. Within a bat's points,
+    those at one location (and pivot) are consecutive, so that a worker builds the bat's
+    modal model there once and its cache (solver.batmodal) serves the others."""
     groups: dict[Any, list[int]] = {}
     for i, p in enumerate(points):
         groups.setdefault((type(p).__name__, _model(p), getattr(p, "mesh", None)), []).append(i)
@@ -142,8 +194,9 @@ def runs(points: Sequence[Any], workers: int) -> list[list[int]]:
     # twelfth of its share. A run costs one round trip and one pickled bat (pickle stores a
     # bat shared by a run's points once); a worker sets a bat up once for its runs in a row.
     size = max(1, math.ceil(len(points) / (RUNS_PER_WORKER * workers)))
-    out = [g[k:k + size] for g in groups.values() for k in range(0, len(g), size)]
-    return sorted(out, key=len, reverse=True)  # stable: a bat's runs stay together
+    out = [run for g in groups.values() for run in _cut(g, points, size)]
+    # stable: a bat's runs stay together
+    return _tail(sorted(out, key=len, reverse=True), points, workers, size)
 
 
 def _evaluate_run(points: Sequence[Point]) -> list[Outcome]:
@@ -154,9 +207,11 @@ def _evaluate_run(points: Sequence[Point]) -> list[Outcome]:
 
 @contextlib.contextmanager
 def _pinned_environ() -> Iterator[None]:
-    """os.environ with BLAS pinned to one thread, restored afterwards."""
-    saved = {k: os.environ.get(k) for k in PINNED_ENV}
-    os.environ.update(PINNED_ENV)
+    """os.environ with BLAS pinned to one thread (and the workers' malloc settings),
+    restored afterwards."""
+    env = {**PINNED_ENV, **WORKER_MALLOC_ENV}
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
     try:
         yield
     finally:
