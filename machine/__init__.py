@@ -2,10 +2,16 @@
 
 import importlib
 import sys
+from pathlib import Path
 from typing import Any
 
 # solver/__init__ pins BLAS to one thread; it must run before anything here loads numpy.
 import solver  # noqa: F401
+from solver.kernelcache import key_cache_by_sources
+
+# machine's kernels call each other and read plc's constants: key numba's cache by them too.
+_HERE = Path(__file__).resolve().parent
+key_cache_by_sources(_HERE, _HERE.parent / "plc")
 
 
 def lazy_face(package: str, names: dict[str, str]) -> tuple[Any, Any]:

@@ -14,6 +14,11 @@ from typing import TYPE_CHECKING, Any
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+# Compiled kernels are cached by their sources, callees included (see kernelcache).
+from .kernelcache import key_cache_by_sources  # noqa: E402
+
+key_cache_by_sources(os.path.dirname(os.path.abspath(__file__)))
+
 if TYPE_CHECKING:
     from .ball import Ball, load_ball
     from .ballmesh import MESH_NAMES

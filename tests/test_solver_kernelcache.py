@@ -1,0 +1,50 @@
+"""numba's cache folder follows every source a kernel depends on, not only its own file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from solver.kernelcache import kernel_sources, sources_digest
+
+KERNEL = ("from numba import njit\n"
+          "from .consts import SCALE\n\n"
+          "@njit(cache=True)\n"
+          "def f(x):\n"
+          "    return x * SCALE\n")
+CONSTS = "SCALE = 2.0\n"  # no numba here: only the kernel's import ties it in
+PLAIN = "def g():\n    return 1\n"
+
+
+def _tree(tmp_path: Path, consts: str = CONSTS, plain: str = PLAIN) -> Path:
+    pkg = tmp_path / "solver"
+    pkg.mkdir(exist_ok=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "kernel.py").write_text(KERNEL)
+    (pkg / "consts.py").write_text(consts)
+    (pkg / "plain.py").write_text(plain)
+    return pkg
+
+
+def test_a_constant_of_another_module_changes_the_folder(tmp_path: Path) -> None:
+    """Editing only the imported module's file (numba's own check misses it): a new digest."""
+    before = sources_digest([_tree(tmp_path)])
+    assert sources_digest([_tree(tmp_path, consts="SCALE = 3.0\n")]) != before
+
+
+def test_a_module_without_kernels_leaves_the_folder(tmp_path: Path) -> None:
+    """A module no kernel uses does not force a recompile of every kernel."""
+    before = sources_digest([_tree(tmp_path)])
+    assert sources_digest([_tree(tmp_path, plain=PLAIN + "# a comment\n")]) == before
+
+
+def test_the_project_s_kernels_and_what_they_import_are_covered() -> None:
+    """The real tree: run_impact's inlined element module, the plant kernel's callees and
+    the plc constant the sampling kernel freezes are all in the digest."""
+    top = Path(__file__).resolve().parent.parent
+    names = {Path(p).relative_to(top).as_posix()
+             for p in kernel_sources([top / "solver", top / "machine", top / "plc"])}
+    assert {"solver/ballfe_kernels.py", "solver/ballfe_element.py", "solver/viscoelastic.py",
+            "machine/plant/plant_kernel.py", "machine/plant/drive_kernel.py",
+            "machine/plant/iso6358.py", "machine/devices/sampling_kernel.py",
+            "plc/packing.py"} <= names
+    assert "machine/cli/__init__.py" not in names
