@@ -33,12 +33,18 @@ TRACK_NS = 1_000 * MS  # angle history kept for still_for (longer than any windo
 _ANGLES = tuple(f"Angle{i}" for i in range(4))  # AngleSamples' and TorqueSamples' samples
 _TORQUES = tuple(f"Torque{i}" for i in range(4))
 _SATS = tuple(f"Sat{i}" for i in range(4))  # their saturation flags
-_ANGLE_FIELDS, _TORQUE_FIELDS = _ANGLES + _SATS, _TORQUES + _SATS
+_ANGLE_FIELDS = _ANGLES + _SATS
+SAMPLES_KEPT = 500  # torque and angle samples a zero or span averages (100 ms of them)
 SAFETY_MISSED_CYCLES = 3  # SafetyState cycles without a valid frame before SAFETY_TIMEOUT
 _SAFETY_CYCLE_NS = int(message("SafetyState").dbc.attributes["GenMsgCycleTime"].value) * MS
 # 3 cycles missed: the 4th frame after the last valid one is due; half a cycle of slack for
 # the relay's jitter and the bus's latency
 SAFETY_TIMEOUT_NS = SAFETY_MISSED_CYCLES * _SAFETY_CYCLE_NS + _SAFETY_CYCLE_NS // 2
+
+
+def _samples(frames: deque[InFrame], order: tuple[str, ...]) -> list[float]:
+    """The samples of these sample frames, oldest first."""
+    return [float(v) for f in frames for v in f.fields(order)]
 
 
 def _channel(names: tuple[str, ...], value: Any) -> str:
@@ -96,8 +102,10 @@ class Supervisor:
         self.torque_offset = 0.0
         self.torque_scale = 1.0
         self.angle_offset = 0.0
-        self._torque = deque(maxlen=500)
-        self._angles = deque(maxlen=500)
+        # The last 500 samples of each (125 frames of 4), for a zero or span only: kept as
+        # their frames and unpacked when asked for, not ~2500 frames a second as they come
+        self._torque_frames: deque[InFrame] = deque(maxlen=SAMPLES_KEPT // 4)
+        self._angle_frames: deque[InFrame] = deque(maxlen=SAMPLES_KEPT // 4)
         self._angle_track = AngleTrack(STILL_BAND_DEG, TRACK_NS)
         self._overruns = 0
         self._bad_outputs = 0
@@ -223,9 +231,9 @@ class Supervisor:
         self.feed_released_ns = unwrap_us(int(s["ReleaseTime_us"]), now_ns)
 
     def _torque_samples(self, f: InFrame, now_ns: int) -> None:
-        t0, t1, t2, t3, s0, s1, s2, s3 = f.fields(_TORQUE_FIELDS)
-        self._torque.extend((float(t0), float(t1), float(t2), float(t3)))
+        self._torque_frames.append(f)
         if not self.saturated:  # latched: once set, only clear() resets it
+            s0, s1, s2, s3 = f.fields(_SATS)
             self.saturated = bool(s0 or s1 or s2 or s3)
 
     def _levels(self, bits: int) -> None:
@@ -235,7 +243,7 @@ class Supervisor:
     def _angle(self, f: InFrame, now_ns: int) -> None:
         a0, a1, a2, a3, s0, s1, s2, s3 = f.fields(_ANGLE_FIELDS)
         vals = [float(a0), float(a1), float(a2), float(a3)]
-        self._angles.extend(vals)
+        self._angle_frames.append(f)
         if not self.saturated:  # latched: once set, only clear() resets it
             self.saturated = bool(s0 or s1 or s2 or s3)
         newest = vals[-1]
@@ -350,13 +358,15 @@ class Supervisor:
         """Zero the torque and angle, or span the torque; only at rest at home."""
         if state not in (State.IDLE, State.STOPPED) or not self.levels["home"] or not (
             self.still_for(200 * MS, now_ns)
-        ) or not self._torque:
+        ) or not self._torque_frames:
             log.append(refused(now_ns, cmd.name.lower(), "the bat must be home and still"))
             return
-        mean = sum(self._torque) / len(self._torque)
+        torques = _samples(self._torque_frames, _TORQUES)
+        mean = sum(torques) / len(torques)
         if cmd is Command.ZERO:
             self.torque_offset = mean
-            self.angle_offset = sum(self._angles) / len(self._angles) if self._angles else 0.0
+            angles = _samples(self._angle_frames, _ANGLES)
+            self.angle_offset = sum(angles) / len(angles) if angles else 0.0
             log.append(Event(Kind.ZERO, now_ns, {"torque_nm": mean,
                                                  "angle_offset_deg": self.angle_offset}))
         elif abs(mean - self.torque_offset) > 1.0:
