@@ -23,8 +23,9 @@ class AngleTrack:
     def __init__(self, band: float, keep_ns: int) -> None:
         self.band = band
         self.keep_ns = keep_ns
-        self.entries: deque[tuple[int, float, float]] = deque()
-        self._first = 0  # number of entries[0]
+        # the entries' times (their lows and highs that matter are in the queues below)
+        self.times: deque[int] = deque()
+        self._first = 0  # number of times[0]
         self._next = 0  # number of the next entry
         self._start = 0  # number of the first entry of the run under the band
         self._highs: deque[tuple[int, float]] = deque()  # (number, high), decreasing highs
@@ -33,41 +34,49 @@ class AngleTrack:
     def add(self, t_ns: int, low: float, high: float) -> None:
         """A new entry at t_ns; entries older than keep_ns before it are dropped."""
         n = self._next
-        self._next += 1
-        self.entries.append((t_ns, low, high))
-        highs, lows = self._highs, self._lows
+        self._next = n + 1
+        times, highs, lows = self.times, self._highs, self._lows
+        times.append(t_ns)
         while highs and highs[-1][1] <= high:
             highs.pop()
         highs.append((n, high))
         while lows and lows[-1][1] >= low:
             lows.pop()
         lows.append((n, low))
-        while highs and highs[0][1] - lows[0][1] >= self.band:
-            self._shrink(self._start + 1)
-        entries = self.entries
-        while entries and t_ns - entries[0][0] > self.keep_ns:
-            entries.popleft()
-            self._first += 1
-        if self._start < self._first:
-            self._shrink(self._first)
-
-    def _shrink(self, start: int) -> None:
-        """Let the run begin at entry number `start`."""
+        # The run loses its oldest entries while its range is not under the band: its range
+        # only falls when the older of the two extremes leaves it, so it starts next after
+        # that one (a newest entry wider than the band alone leaves the run empty).
+        start, band = self._start, self.band
+        while highs and highs[0][1] - lows[0][1] >= band:
+            start = min(highs[0][0], lows[0][0]) + 1
+            self._drop_before(start)
+        first, keep = self._first, self.keep_ns
+        while t_ns - times[0] > keep:
+            times.popleft()
+            first += 1
+        self._first = first
+        if start < first:  # the run reaches back past the oldest entry kept
+            start = first
+            self._drop_before(start)
         self._start = start
-        while self._highs and self._highs[0][0] < start:
-            self._highs.popleft()
-        while self._lows and self._lows[0][0] < start:
-            self._lows.popleft()
+
+    def _drop_before(self, start: int) -> None:
+        """Take the entries numbered below `start` out of the queues."""
+        highs, lows = self._highs, self._lows
+        while highs and highs[0][0] < start:
+            highs.popleft()
+        while lows and lows[0][0] < start:
+            lows.popleft()
 
     def still_for(self, window_ns: int, now_ns: int) -> bool:
         """True when entries span at least window_ns back from now_ns and those within it
         (now - t <= window_ns; at least one) have a range under the band."""
-        entries = self.entries
-        if not entries or now_ns - entries[0][0] < window_ns:
+        times = self.times
+        if not times or now_ns - times[0] < window_ns:
             return False
-        if now_ns - entries[-1][0] > window_ns:
+        if now_ns - times[-1] > window_ns:
             return False  # no entry within the window
         before = self._start - 1  # the newest entry not in the run
         if before < self._first:
             return True
-        return now_ns - entries[before - self._first][0] > window_ns
+        return now_ns - times[before - self._first] > window_ns
