@@ -46,5 +46,5 @@ class Command(IntEnum):
     SPAN = 7
 
 
-MOVING = {State.STARTING, State.READY, State.FIRE, State.SWING, State.BRAKE, State.RETURN,
-          State.JOG, State.HOMING}
+MOVING = frozenset({State.STARTING, State.READY, State.FIRE, State.SWING, State.BRAKE, State.RETURN,
+                    State.JOG, State.HOMING})

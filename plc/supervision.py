@@ -141,19 +141,19 @@ class Supervisor:
         readers, beats, samples = self._readers, self._beats, self._sample_readers
         for f in image.received:
             name = f.name
+            sample = samples.get(name)  # first: most frames are samples (2.5 of ~3.5 a scan)
+            if sample is not None:
+                try:
+                    sample(f, now_ns)
+                except ValueError as exc:  # as below
+                    image.reject(f, str(exc))
+                continue
             node = beats.get(name)
             if node is not None:  # a heartbeat: its node is alive (its State is not read)
                 self.last_seen[node] = now_ns
                 self._oldest = self._alive = None
                 if not self._all_seen:
                     self._all_seen = self._node_set <= self.last_seen.keys()
-                continue
-            sample = samples.get(name)
-            if sample is not None:
-                try:
-                    sample(f, now_ns)
-                except ValueError as exc:  # as below
-                    image.reject(f, str(exc))
                 continue
             reader = readers.get(name)
             if reader is not None:  # f.signals decodes the frame: only the frames read are
@@ -280,11 +280,12 @@ class Supervisor:
         alive = self._alive
         if alive is None:
             alive = self._alive = self._silent(None) is None
-        # bit i set when the i-th condition holds, in the DBC's PlcStatus's order
-        return (bool(self.guard_closed) | (bool(self.estop_ok and not self.host_estop) << 1)
-                | (bool(self.levels["home"]) << 2) | (bool(rpm > 0 and self.wheels_ok(rpm)) << 3)
-                | (self.pressure_ok(pressure_bar) << 4) | (bool(self.positioner_ok) << 5)
-                | (bool(self.ball_ready) << 6) | (alive << 7))
+        # bit i set when the i-th condition holds, in the DBC's PlcStatus's order (every
+        # flag is a bool: each is set from bool() or a comparison)
+        return (self.guard_closed | ((self.estop_ok and not self.host_estop) << 1)
+                | (self.levels["home"] << 2) | ((rpm > 0 and self.wheels_ok(rpm)) << 3)
+                | (self.pressure_ok(pressure_bar) << 4) | (self.positioner_ok << 5)
+                | (self.ball_ready << 6) | (alive << 7))
 
     def _silent(self, now_ns: int | None) -> str | None:
         if now_ns is None:
@@ -307,7 +308,8 @@ class Supervisor:
         # (A relay that never speaks is caught by its heartbeat.)
         if (self.safety_seen and not self.estop_ok) or self.host_estop:
             return Fault.ESTOP
-        if state in MOVING and not self.guard_closed:
+        moving = state in MOVING
+        if moving and not self.guard_closed:
             return Fault.GUARD_OPEN
         if self.overtravel:
             return Fault.OVERTRAVEL
@@ -326,12 +328,12 @@ class Supervisor:
             return Fault.SCAN_OVERRUN
         if self.output_invalid and state is not State.ABORTED:
             return Fault.OUTPUT_INVALID
-        if state in MOVING and self.saturated:
+        if moving and self.saturated:
             return Fault.SENSOR_RANGE
-        if state in MOVING and self.chatter:
+        if moving and self.chatter:
             return Fault.SWITCH_CHATTER
         release = getattr(shot, "release_ns", None)
-        if release is not None and state in MOVING and now_ns > release + FEED_CONFIRM_NS and (
+        if release is not None and moving and now_ns > release + FEED_CONFIRM_NS and (
             self.feed_released_ns < release - MS
         ):
             return Fault.FEED_JAM
