@@ -32,6 +32,7 @@ VALVE_CENTRE, VALVE_EXTEND, VALVE_RETRACT = (_POSITION[p] for p in ("centre", "e
 AT_TIME, NOW = _TIMING["at_time"], _TIMING["now"]
 _CHAIN = (Fault.ESTOP, Fault.GUARD_OPEN, Fault.SAFETY_TIMEOUT)  # the safety chain's faults
 _TARGET = message("PositionerCmd").get_signal_by_name("Target_mm")  # the positioner's travel
+_HOST_FRAMES = frozenset(("ShotRequest", "HostCommand"))  # what the host sends the PLC
 
 
 @dataclass(frozen=True)
@@ -133,12 +134,11 @@ class ShotSequence:
 
     # ------------------------------------------------------------------- host
     def _host(self, image: ProcessImage) -> None:
-        requests, commands = [], []  # image.events() of both, in one look at the frames
-        for frame in image.received:
-            if frame.name == "ShotRequest":
-                requests.append(frame)
-            elif frame.name == "HostCommand":
-                commands.append(frame)
+        host = [f for f in image.received if f.name in _HOST_FRAMES]
+        if not host:
+            return  # the host's frames come a few times a session: most scans have none
+        requests = [f for f in host if f.name == "ShotRequest"]  # image.events() of each
+        commands = [f for f in host if f.name == "HostCommand"]
         for frame in requests:
             sid = int(frame.signals["ShotId"])
             if sid == self._request_id:
@@ -521,9 +521,10 @@ class ShotSequence:
             "valid": bool(self.last_report.get("valid")), "timing_error_ns": err}))
 
     def _outputs(self, image: ProcessImage) -> None:
-        for name, signals in self._cmds:
-            image.send(name, signals)
-        self._cmds = []
+        if self._cmds:  # commands come with transitions: most scans have none
+            for name, signals in self._cmds:
+                image.send(name, signals)
+            self._cmds = []
         sp = self._setpoints
         if self.now >= self._next_refresh_ns:
             image.send("RegulatorCmd", self._counted("RegulatorCmd",
