@@ -242,12 +242,13 @@ class Supervisor:
 
     def _angle(self, f: InFrame, now_ns: int) -> None:
         a0, a1, a2, a3, s0, s1, s2, s3 = f.fields(_ANGLE_FIELDS)
-        vals = [float(a0), float(a1), float(a2), float(a3)]
         self._angle_frames.append(f)
         if not self.saturated:  # latched: once set, only clear() resets it
             self.saturated = bool(s0 or s1 or s2 or s3)
-        newest = vals[-1]
-        self._angle_track.add(now_ns, min(vals), max(vals))  # keeps TRACK_NS of them
+        newest = float(a3)
+        # float() of the extremes, not of each sample: the same numbers (float() keeps order)
+        self._angle_track.add(now_ns, float(min(a0, a1, a2, a3)),
+                              float(max(a0, a1, a2, a3)))  # keeps TRACK_NS of them
         if self.angle_deg is None or abs(newest - self.angle_deg) > ANGLE_STEP_DEG:
             self.angle_deg = newest
             self.angle_changed_ns = now_ns
