@@ -76,6 +76,9 @@ class Supervisor:
         # the oldest heartbeat's time and interlock_bits' "every node alive"; None: to be done
         self._oldest: int | None = None
         self._alive: bool | None = None
+        # No node can be silent up to this time (ns): the oldest heartbeat's, plus the
+        # timeout, when _silent last found every one fresh (a heartbeat only moves it later)
+        self._fresh_until = -1
         self.levels = dict.fromkeys(SWITCH_CHANNELS, False)
         self.switch_edges: list[tuple[str, int, int]] = []
         self.gate_edges: list[tuple[str, int, int]] = []
@@ -129,8 +132,10 @@ class Supervisor:
         if self._start_ns is None:
             self._start_ns = now_ns
             self._alive = None  # the silence of a node never heard counts from here
-        self.switch_edges = []
-        self.gate_edges = []
+        if self.switch_edges:  # new lists only after a scan that had edges (most have none)
+            self.switch_edges = []
+        if self.gate_edges:
+            self.gate_edges = []
         self.overtravel = False
         self.e2e_failed = ""
         if image.e2e_now:
@@ -295,7 +300,8 @@ class Supervisor:
             if self._oldest is None:
                 self._oldest = min(self.last_seen.values())
             if now_ns - self._oldest <= self.heartbeat_timeout_ns:
-                return None  # every node's heartbeat is fresh (the common case, twice a scan)
+                self._fresh_until = self._oldest + self.heartbeat_timeout_ns
+                return None  # every node's heartbeat is fresh (the common case)
         for node in self.nodes:
             seen = self.last_seen.get(node, self._start_ns or 0)
             if now_ns - seen > self.heartbeat_timeout_ns:
@@ -316,7 +322,7 @@ class Supervisor:
             return Fault.OVERTRAVEL
         if self.e2e_failed and state is not State.ABORTED:
             return Fault.E2E_INVALID
-        if now_ns - (self._start_ns or 0) > self.grace_ns:
+        if now_ns > self._fresh_until and now_ns - (self._start_ns or 0) > self.grace_ns:
             node = self._silent(now_ns)
             if node is not None and state not in (State.STOPPED, State.ABORTED):
                 self.lost_node = node
