@@ -33,12 +33,18 @@ TRACK_NS = 1_000 * MS  # angle history kept for still_for (longer than any windo
 _ANGLES = tuple(f"Angle{i}" for i in range(4))  # AngleSamples' and TorqueSamples' samples
 _TORQUES = tuple(f"Torque{i}" for i in range(4))
 _SATS = tuple(f"Sat{i}" for i in range(4))  # their saturation flags
-_ANGLE_FIELDS, _TORQUE_FIELDS = _ANGLES + _SATS, _TORQUES + _SATS
+_ANGLE_FIELDS = _ANGLES + _SATS
+SAMPLES_KEPT = 500  # torque and angle samples a zero or span averages (100 ms of them)
 SAFETY_MISSED_CYCLES = 3  # SafetyState cycles without a valid frame before SAFETY_TIMEOUT
 _SAFETY_CYCLE_NS = int(message("SafetyState").dbc.attributes["GenMsgCycleTime"].value) * MS
 # 3 cycles missed: the 4th frame after the last valid one is due; half a cycle of slack for
 # the relay's jitter and the bus's latency
 SAFETY_TIMEOUT_NS = SAFETY_MISSED_CYCLES * _SAFETY_CYCLE_NS + _SAFETY_CYCLE_NS // 2
+
+
+def _samples(frames: deque[InFrame], order: tuple[str, ...]) -> list[float]:
+    """The samples of these sample frames, oldest first."""
+    return [float(v) for f in frames for v in f.fields(order)]
 
 
 def _channel(names: tuple[str, ...], value: Any) -> str:
@@ -70,6 +76,9 @@ class Supervisor:
         # the oldest heartbeat's time and interlock_bits' "every node alive"; None: to be done
         self._oldest: int | None = None
         self._alive: bool | None = None
+        # No node can be silent up to this time (ns): the oldest heartbeat's, plus the
+        # timeout, when _silent last found every one fresh (a heartbeat only moves it later)
+        self._fresh_until = -1
         self.levels = dict.fromkeys(SWITCH_CHANNELS, False)
         self.switch_edges: list[tuple[str, int, int]] = []
         self.gate_edges: list[tuple[str, int, int]] = []
@@ -96,8 +105,10 @@ class Supervisor:
         self.torque_offset = 0.0
         self.torque_scale = 1.0
         self.angle_offset = 0.0
-        self._torque = deque(maxlen=500)
-        self._angles = deque(maxlen=500)
+        # The last 500 samples of each (125 frames of 4), for a zero or span only: kept as
+        # their frames and unpacked when asked for, not ~2500 frames a second as they come
+        self._torque_frames: deque[InFrame] = deque(maxlen=SAMPLES_KEPT // 4)
+        self._angle_frames: deque[InFrame] = deque(maxlen=SAMPLES_KEPT // 4)
         self._angle_track = AngleTrack(STILL_BAND_DEG, TRACK_NS)
         self._overruns = 0
         self._bad_outputs = 0
@@ -121,8 +132,10 @@ class Supervisor:
         if self._start_ns is None:
             self._start_ns = now_ns
             self._alive = None  # the silence of a node never heard counts from here
-        self.switch_edges = []
-        self.gate_edges = []
+        if self.switch_edges:  # new lists only after a scan that had edges (most have none)
+            self.switch_edges = []
+        if self.gate_edges:
+            self.gate_edges = []
         self.overtravel = False
         self.e2e_failed = ""
         if image.e2e_now:
@@ -133,19 +146,19 @@ class Supervisor:
         readers, beats, samples = self._readers, self._beats, self._sample_readers
         for f in image.received:
             name = f.name
+            sample = samples.get(name)  # first: most frames are samples (2.5 of ~3.5 a scan)
+            if sample is not None:
+                try:
+                    sample(f, now_ns)
+                except ValueError as exc:  # as below
+                    image.reject(f, str(exc))
+                continue
             node = beats.get(name)
             if node is not None:  # a heartbeat: its node is alive (its State is not read)
                 self.last_seen[node] = now_ns
                 self._oldest = self._alive = None
                 if not self._all_seen:
                     self._all_seen = self._node_set <= self.last_seen.keys()
-                continue
-            sample = samples.get(name)
-            if sample is not None:
-                try:
-                    sample(f, now_ns)
-                except ValueError as exc:  # as below
-                    image.reject(f, str(exc))
                 continue
             reader = readers.get(name)
             if reader is not None:  # f.signals decodes the frame: only the frames read are
@@ -223,9 +236,9 @@ class Supervisor:
         self.feed_released_ns = unwrap_us(int(s["ReleaseTime_us"]), now_ns)
 
     def _torque_samples(self, f: InFrame, now_ns: int) -> None:
-        t0, t1, t2, t3, s0, s1, s2, s3 = f.fields(_TORQUE_FIELDS)
-        self._torque.extend((float(t0), float(t1), float(t2), float(t3)))
+        self._torque_frames.append(f)
         if not self.saturated:  # latched: once set, only clear() resets it
+            s0, s1, s2, s3 = f.fields(_SATS)
             self.saturated = bool(s0 or s1 or s2 or s3)
 
     def _levels(self, bits: int) -> None:
@@ -234,12 +247,13 @@ class Supervisor:
 
     def _angle(self, f: InFrame, now_ns: int) -> None:
         a0, a1, a2, a3, s0, s1, s2, s3 = f.fields(_ANGLE_FIELDS)
-        vals = [float(a0), float(a1), float(a2), float(a3)]
-        self._angles.extend(vals)
+        self._angle_frames.append(f)
         if not self.saturated:  # latched: once set, only clear() resets it
             self.saturated = bool(s0 or s1 or s2 or s3)
-        newest = vals[-1]
-        self._angle_track.add(now_ns, min(vals), max(vals))  # keeps TRACK_NS of them
+        newest = float(a3)
+        # float() of the extremes, not of each sample: the same numbers (float() keeps order)
+        self._angle_track.add(now_ns, float(min(a0, a1, a2, a3)),
+                              float(max(a0, a1, a2, a3)))  # keeps TRACK_NS of them
         if self.angle_deg is None or abs(newest - self.angle_deg) > ANGLE_STEP_DEG:
             self.angle_deg = newest
             self.angle_changed_ns = now_ns
@@ -272,11 +286,12 @@ class Supervisor:
         alive = self._alive
         if alive is None:
             alive = self._alive = self._silent(None) is None
-        # bit i set when the i-th condition holds, in the DBC's PlcStatus's order
-        return (bool(self.guard_closed) | (bool(self.estop_ok and not self.host_estop) << 1)
-                | (bool(self.levels["home"]) << 2) | (bool(rpm > 0 and self.wheels_ok(rpm)) << 3)
-                | (self.pressure_ok(pressure_bar) << 4) | (bool(self.positioner_ok) << 5)
-                | (bool(self.ball_ready) << 6) | (alive << 7))
+        # bit i set when the i-th condition holds, in the DBC's PlcStatus's order (every
+        # flag is a bool: each is set from bool() or a comparison)
+        return (self.guard_closed | ((self.estop_ok and not self.host_estop) << 1)
+                | (self.levels["home"] << 2) | ((rpm > 0 and self.wheels_ok(rpm)) << 3)
+                | (self.pressure_ok(pressure_bar) << 4) | (self.positioner_ok << 5)
+                | (self.ball_ready << 6) | (alive << 7))
 
     def _silent(self, now_ns: int | None) -> str | None:
         if now_ns is None:
@@ -285,7 +300,8 @@ class Supervisor:
             if self._oldest is None:
                 self._oldest = min(self.last_seen.values())
             if now_ns - self._oldest <= self.heartbeat_timeout_ns:
-                return None  # every node's heartbeat is fresh (the common case, twice a scan)
+                self._fresh_until = self._oldest + self.heartbeat_timeout_ns
+                return None  # every node's heartbeat is fresh (the common case)
         for node in self.nodes:
             seen = self.last_seen.get(node, self._start_ns or 0)
             if now_ns - seen > self.heartbeat_timeout_ns:
@@ -299,13 +315,14 @@ class Supervisor:
         # (A relay that never speaks is caught by its heartbeat.)
         if (self.safety_seen and not self.estop_ok) or self.host_estop:
             return Fault.ESTOP
-        if state in MOVING and not self.guard_closed:
+        moving = state in MOVING
+        if moving and not self.guard_closed:
             return Fault.GUARD_OPEN
         if self.overtravel:
             return Fault.OVERTRAVEL
         if self.e2e_failed and state is not State.ABORTED:
             return Fault.E2E_INVALID
-        if now_ns - (self._start_ns or 0) > self.grace_ns:
+        if now_ns > self._fresh_until and now_ns - (self._start_ns or 0) > self.grace_ns:
             node = self._silent(now_ns)
             if node is not None and state not in (State.STOPPED, State.ABORTED):
                 self.lost_node = node
@@ -318,12 +335,12 @@ class Supervisor:
             return Fault.SCAN_OVERRUN
         if self.output_invalid and state is not State.ABORTED:
             return Fault.OUTPUT_INVALID
-        if state in MOVING and self.saturated:
+        if moving and self.saturated:
             return Fault.SENSOR_RANGE
-        if state in MOVING and self.chatter:
+        if moving and self.chatter:
             return Fault.SWITCH_CHATTER
         release = getattr(shot, "release_ns", None)
-        if release is not None and state in MOVING and now_ns > release + FEED_CONFIRM_NS and (
+        if release is not None and moving and now_ns > release + FEED_CONFIRM_NS and (
             self.feed_released_ns < release - MS
         ):
             return Fault.FEED_JAM
@@ -350,13 +367,15 @@ class Supervisor:
         """Zero the torque and angle, or span the torque; only at rest at home."""
         if state not in (State.IDLE, State.STOPPED) or not self.levels["home"] or not (
             self.still_for(200 * MS, now_ns)
-        ) or not self._torque:
+        ) or not self._torque_frames:
             log.append(refused(now_ns, cmd.name.lower(), "the bat must be home and still"))
             return
-        mean = sum(self._torque) / len(self._torque)
+        torques = _samples(self._torque_frames, _TORQUES)
+        mean = sum(torques) / len(torques)
         if cmd is Command.ZERO:
             self.torque_offset = mean
-            self.angle_offset = sum(self._angles) / len(self._angles) if self._angles else 0.0
+            angles = _samples(self._angle_frames, _ANGLES)
+            self.angle_offset = sum(angles) / len(angles) if angles else 0.0
             log.append(Event(Kind.ZERO, now_ns, {"torque_nm": mean,
                                                  "angle_offset_deg": self.angle_offset}))
         elif abs(mean - self.torque_offset) > 1.0:
