@@ -151,10 +151,14 @@ def test_killed_session_keeps_completed_shots(tmp_path) -> None:
         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     part = tmp_path / "session-ash-seed0.mcap.part"
     deadline = time.time() + 120
-    # Wait until one shot has been flushed, then interrupt mid-session.
+    # Wait until one shot has been flushed, then interrupt mid-session. The side file exists
+    # (empty, then a header alone) before the first chunk lands: not readable yet, not an error.
     while time.time() < deadline and proc.poll() is None:
-        if part.exists() and log_info(part)["shots"] >= 1:
-            break
+        try:
+            if part.exists() and log_info(part)["shots"] >= 1:
+                break
+        except lt.LogError:
+            pass
         time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     proc.wait(timeout=60)
