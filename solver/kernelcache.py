@@ -28,15 +28,15 @@ MARK = "BATRIG_NUMBA_CACHE_DIR"  # the NUMBA_CACHE_DIR batrig set (child process
 _roots: list[str] = []
 
 
-def _cache_root() -> Path:
-    """The user's cache folder for batrig's kernels (XDG on Linux, the OS's elsewhere)."""
+def user_cache_root() -> Path:
+    """The user's cache folder for batrig (XDG on Linux, the OS's folder elsewhere)."""
     if sys.platform == "win32":
         base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
     elif sys.platform == "darwin":
         base = Path.home() / "Library" / "Caches"
     else:
         base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "batrig" / "numba"
+    return base / "batrig"
 
 
 def _module_file(top: str, parts: list[str]) -> str | None:
@@ -126,7 +126,7 @@ def _apply() -> None:
     env = os.environ.get("NUMBA_CACHE_DIR")
     if env and env != os.environ.get(MARK):
         return
-    root = _cache_root()
+    root = user_cache_root() / "numba"
     folder = root / sources_digest(_roots)[:20]
     try:
         folder.mkdir(parents=True, exist_ok=True)

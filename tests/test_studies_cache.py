@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import numpy as np
 import pytest
@@ -83,7 +84,7 @@ def test_unreadable_entries_are_misses(tmp_path) -> None:
 
 
 def test_default_folder_is_the_users_cache(monkeypatch, tmp_path) -> None:
-    monkeypatch.setattr(cache_mod.sys, "platform", "linux")
+    monkeypatch.setattr(sys, "platform", "linux")  # the one sys: kernelcache reads it
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert default_cache_dir() == tmp_path / "batrig" / "studies"
 

@@ -16,14 +16,13 @@ import dataclasses
 import functools
 import hashlib
 import json
-import os
-import sys
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import solver
 from plc.atomicfile import replaced_when_done
+from solver.kernelcache import user_cache_root
 
 from .errors import StudyError
 
@@ -32,16 +31,6 @@ if TYPE_CHECKING:
 
 CACHE_FORMAT = 1  # bump when the layout of an entry changes
 
-
-def user_cache_root() -> Path:
-    """The user's cache folder for batrig (XDG on Linux, the OS's folder elsewhere)."""
-    if sys.platform == "win32":
-        base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
-    elif sys.platform == "darwin":
-        base = Path.home() / "Library" / "Caches"
-    else:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "batrig"
 
 
 def default_cache_dir() -> Path:
