@@ -14,15 +14,15 @@ alone.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
-import re
 import sys
 from collections.abc import Iterable
 from pathlib import Path
 
 KEEP = 6  # source versions whose compiled kernels stay on disk (a developer's recent edits)
-_IMPORT = re.compile(r"^\s*from\s+(\.*)([\w.]*)\s+import\s+([\w, ()]+)", re.MULTILINE)
+# `from .x import a, b`: the dots, the module, the names (re and hashlib are imported where
+# they are used: a process that never loads numba, the CLI's help, pays for neither).
+_IMPORT = r"^\s*from\s+(\.*)([\w.]*)\s+import\s+([\w, ()]+)"
 PACKAGES = ("solver", "machine", "plc")  # the project's own top-level packages
 MARK = "BATRIG_NUMBA_CACHE_DIR"  # the NUMBA_CACHE_DIR batrig set (child processes inherit it)
 _roots: list[str] = []
@@ -50,9 +50,11 @@ def _module_file(top: str, parts: list[str]) -> str | None:
 
 def _imports(path: str, text: str, top: str) -> list[str]:
     """The project modules a file imports from (relative, or by the project's package names)."""
+    import re
+
     found = []
     package = os.path.relpath(os.path.dirname(path), top).split(os.sep)
-    for dots, name, what in _IMPORT.findall(text):
+    for dots, name, what in re.findall(_IMPORT, text, re.MULTILINE):
         if dots:
             base = package[: len(package) - (len(dots) - 1)]
         elif name.split(".")[0] in PACKAGES:
@@ -101,6 +103,8 @@ def sources_digest(roots: Iterable[Path | str]) -> str:
     roots = [os.path.abspath(r) for r in roots]
     top = os.path.dirname(roots[0])
     texts = kernel_sources(roots)
+    import hashlib
+
     digest = hashlib.sha256()
     for path in sorted(texts):
         digest.update(os.path.relpath(path, top).encode() + b"\0" + texts[path] + b"\0")
