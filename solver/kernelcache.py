@@ -131,12 +131,13 @@ def _apply() -> None:
     if env and env != os.environ.get(MARK):
         return
     root = user_cache_root() / "numba"
-    folder = root / sources_digest(_roots)[:20]
     try:
+        # This runs inside `import numba`: an unreadable source must not break that import.
+        folder = root / sources_digest(_roots)[:20]
         folder.mkdir(parents=True, exist_ok=True)
         os.utime(folder)
     except OSError:
-        return  # no writable cache folder: numba's own default (next to the sources) serves
+        return  # no readable sources or writable folder: numba's own default serves
     _prune(root, folder)
     os.environ["NUMBA_CACHE_DIR"] = os.environ[MARK] = str(folder)
     numba_config = sys.modules.get("numba.core.config")
