@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .ball import Ball
 from .ballfe import FEOptions, impact
@@ -164,6 +163,8 @@ def fit_ball(
     shift0 = _half_rise(t_meas, f_meas) - _half_rise(first.t_s, first.force_N)
     x0 = np.array([math.log(g0), math.log(beta), shift0])
     lower = [math.log(ball.Ginf_Pa * 1.001), math.log(1.0), -np.inf]
+    from scipy.optimize import least_squares  # here: its import costs ~0.3 s `impact` never needs
+
     solution = least_squares(
         curve,
         x0,
@@ -256,6 +257,8 @@ def fit_ball_to_targets(
 
     # Offsets of ln G0 and ln beta from the start, so that diff_step is a relative step.
     lower = [math.log(ball.Ginf_Pa * 1.001 / g0), math.log(1.0 / beta)]
+    from scipy.optimize import least_squares
+
     solution = least_squares(residual, np.zeros(2), diff_step=TARGET_STEP,
                              bounds=(lower, [np.inf, math.log(1e7 / beta)]),
                              xtol=1e-4, ftol=1e-8, max_nfev=40)
