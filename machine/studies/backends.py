@@ -222,6 +222,20 @@ def _pinned_environ() -> Iterator[None]:
                 os.environ[k] = v
 
 
+def _in_thread(fn: Callable[[], Any], name: str) -> Future[Any]:
+    """fn() started on a daemon thread of its own; its result (or error) as a Future."""
+    fut: Future[Any] = Future()
+
+    def body() -> None:
+        try:
+            fut.set_result(fn())
+        except BaseException as exc:  # noqa: BLE001 - handed to whoever waits
+            fut.set_exception(exc)
+
+    threading.Thread(target=body, name=name, daemon=True).start()
+    return fut
+
+
 class LocalPool:
     """`workers` processes on this machine (forked from the fork server, or spawned), BLAS
     pinned; a context manager."""
@@ -234,16 +248,20 @@ class LocalPool:
         try:
             self._pool = ProcessPoolExecutor(workers, mp_context=_context(),
                                              initializer=_ignore_interrupts)
-            # Not waited for here: the workers start while the caller goes on; the first
-            # map waits (and raises what a worker's start-up raised).
-            self._starting = [self._pool.submit(_ready) for _ in range(workers)]
         except BaseException:
             self._environ.__exit__(None, None, None)
             raise
+        # Submitting forks each worker there and then, and the first fork waits for the fork
+        # server to load the solver and its kernels (1.5-3 s): on a thread of its own, so that
+        # the caller goes on meanwhile (the static studies, the first figures). The first map
+        # waits, and raises what a worker's start-up raised.
+        pool = self._pool
+        self._starting = _in_thread(lambda: [pool.submit(_ready) for _ in range(workers)],
+                                    "batrig-pool-start")
 
     def wait_ready(self) -> None:
         """Block until every worker has started (raises what a start-up raised)."""
-        for f in self._starting:
+        for f in self._starting.result():
             f.result()
 
     def describe(self) -> str:
@@ -287,6 +305,8 @@ class LocalPool:
         """Stop the workers (idempotent)."""
         pool = getattr(self, "_pool", None)
         if pool is not None:
+            # the workers being forked must exist before the pool can stop them
+            self._starting.exception()
             pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
             self._environ.__exit__(None, None, None)
@@ -307,20 +327,6 @@ def _mismatch(prints: dict[str, dict[str, Any]], local: dict[str, Any]) -> str |
                     f"({p['libraries']} against {local['libraries']}), so its results would "
                     "not be this machine's: install the same batrig on every worker")
     return None
-
-
-def _in_thread(fn: Callable[[], Any], name: str) -> Future[Any]:
-    """fn() started on a daemon thread of its own; its result (or error) as a Future."""
-    fut: Future[Any] = Future()
-
-    def body() -> None:
-        try:
-            fut.set_result(fn())
-        except BaseException as exc:  # noqa: BLE001 - handed to whoever waits
-            fut.set_exception(exc)
-
-    threading.Thread(target=body, name=name, daemon=True).start()
-    return fut
 
 
 class DaskPool:

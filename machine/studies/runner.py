@@ -152,7 +152,7 @@ class Runner:
             # Imported here: a run that the cache answers needs no pool.
             from .backends import DaskPool, LocalPool
 
-            # A Dask pool connects on a thread of its own while the caller goes on.
+            # Either pool starts on a thread of its own while the caller goes on.
             self._backend = (DaskPool(self.scheduler, wait=False) if self.scheduler is not None
                              else LocalPool(self.workers))
         return self._backend

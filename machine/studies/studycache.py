@@ -192,9 +192,10 @@ class _Ran:
     stored: bool
 
 
-def _run(name: str, settings: StudySettings, runner: Runner, progress: Progress | None,
-         store: StudyStore | None, read: bool) -> _Ran:
-    """Study `name` from the store if it holds it (and `read`), else run (its figure as made)."""
+def _stored(name: str, settings: StudySettings, runner: Runner, progress: Progress | None,
+            store: StudyStore | None, read: bool) -> tuple[str | None, _Ran | None]:
+    """(study `name`'s key, its entry from the store if it holds it and `read`, else None); a
+    stored study's points are counted on the runner."""
     if name not in NAMES:
         raise StudyError(f"no study '{name}': use one of {', '.join(NAMES)}")
     key = study_key(name, settings) if store is not None else None
@@ -202,12 +203,29 @@ def _run(name: str, settings: StudySettings, runner: Runner, progress: Progress 
         entry = store.read(key)
         if entry is not None:
             runner.account(entry.points, progress)
-            return _Ran(entry.output, key, entry.points, True)
+            return key, _Ran(entry.output, key, entry.points, True)
+    return key, None
+
+
+def _execute(name: str, key: str | None, settings: StudySettings, runner: Runner,
+             progress: Progress | None) -> _Ran:
+    """Run study `name` (its figure as made), with the point keys it asked for."""
     from .common import StudyContext
 
+    ctx = StudyContext(settings, runner, progress)
+    if name in STATIC:
+        # It asks the runner for nothing, so it may run beside a study that does.
+        return _Ran(study_module(name).run(ctx), key, (), False)
     mark = runner.mark()
-    result = study_module(name).run(StudyContext(settings, runner, progress))
+    result = study_module(name).run(ctx)
     return _Ran(result, key, runner.keys_since(mark), False)
+
+
+def _run(name: str, settings: StudySettings, runner: Runner, progress: Progress | None,
+         store: StudyStore | None, read: bool) -> _Ran:
+    """Study `name` from the store if it holds it (and `read`), else run (its figure as made)."""
+    key, ran = _stored(name, settings, runner, progress, store, read)
+    return ran if ran is not None else _execute(name, key, settings, runner, progress)
 
 
 def _finish(ran: _Ran, store: StudyStore | None) -> StudyOutput:
@@ -242,7 +260,9 @@ class StudyWriter:
 
     Drawing (Agg, pure Python and C++) would otherwise leave the workers idle between
     studies. The thread draws one finished figure while this thread only builds the next
-    (no figure is touched by both); matplotlib's font cache is per thread.
+    (no figure is touched by both); matplotlib's font cache is per thread. A static study
+    (no points: the tables) runs on that thread too, so the point studies after it start
+    at once and the workers do not wait for it (table1's profile scan takes seconds).
     """
 
     def __init__(self, settings: StudySettings, runner: Runner, out_dir: Path,
@@ -264,15 +284,27 @@ class StudyWriter:
         self._thread.shutdown(wait=True, cancel_futures=True)
         self._stack.close()
 
-    def submit(self, name: str, progress: Progress | None = None) -> None:
-        """Run study `name` now (or read it from the store); finish it in the background."""
-        ran = _run(name, self.settings, self.runner, progress, self.store, self.read)
-        if not ran.stored and not self._styled:
-            # Entered once, before any figure is made, and left after the last is drawn: a
-            # figure reads the style both when it is made and when it is drawn.
+    def _style(self) -> None:
+        # Entered once, before any figure is made, and left after the last is drawn: a
+        # figure reads the style both when it is made and when it is drawn.
+        if not self._styled:
             self._stack.enter_context(_default_style())
             self._styled = True
+
+    def submit(self, name: str, progress: Progress | None = None) -> None:
+        """Run study `name` now (or read it from the store; a static one in the background);
+        finish it in the background."""
+        key, ran = _stored(name, self.settings, self.runner, progress, self.store, self.read)
+        if ran is None:
+            self._style()
+            if name in STATIC:
+                self._pending.append(self._thread.submit(self._run_and_write, name, key))
+                return
+            ran = _execute(name, key, self.settings, self.runner, progress)
         self._pending.append(self._thread.submit(self._finish_and_write, ran))
+
+    def _run_and_write(self, name: str, key: str | None) -> tuple[StudyOutput, dict[str, Path]]:
+        return self._finish_and_write(_execute(name, key, self.settings, self.runner, None))
 
     def _finish_and_write(self, ran: _Ran) -> tuple[StudyOutput, dict[str, Path]]:
         output = _finish(ran, self.store)
