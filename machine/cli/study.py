@@ -242,7 +242,7 @@ def study(name: str, out_dir: Path, as_json: bool, workers: int | None, schedule
         report = write_report(results, out_dir, header, pngs)
     if as_json:
         emit_json({
-            "studies": [{k: v for k, v in r.as_json().items() if k != "rows"}
+            "studies": [r.as_json(rows=False)
                         | {"files": {kind: str(p) for kind, p in files[r.name].items()}}
                         for r in results],
             "report": None if report is None else {k: str(p) for k, p in report.items()},

@@ -12,6 +12,8 @@ handle's bending near the grips).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from solver.ball import load_ball
@@ -99,7 +101,7 @@ def run(ctx: StudyContext) -> StudyOutput:
                     "grip_stiffness_N_m": None if s.grip is None else s.grip.stiffness_N_m},
         rows=curve_rows(curves, ids),
         derived={"worst": worst, "margins": margins, "hit_speed_effect_mps": hit},
-        checks=checks, notes=notes, figure=_figure(curves),
+        checks=checks, notes=notes, figure=functools.partial(_figure, curves),
     )
 
 

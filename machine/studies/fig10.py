@@ -10,6 +10,8 @@ and a half times it.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from solver.ball import load_ball
@@ -113,7 +115,7 @@ def run(ctx: StudyContext) -> StudyOutput:
                     "sensitivity_pitch_speeds_mps": pitches[1:], "walls_mm": walls,
                     "mesh": s.mesh},
         rows=rows, derived=derived, checks=checks, notes=notes,
-        figure=_figure(walls, pitches, curve),
+        figure=functools.partial(_figure, walls, pitches, curve),
     )
 
 

@@ -6,6 +6,8 @@ the constant COR usually assumed; off the sweet spot the bat's vibration takes t
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from solver.ball import load_ball
@@ -69,7 +71,7 @@ def run(ctx: StudyContext) -> StudyOutput:
         notes=["COR = (v_h - omega2 r) / (v_p + omega1 r) with omega2 the bat's rigid rotation "
                "after the impact (Eq 7 in docs/design.md's signs); the ratio depends on the grid: "
                "inside 450 mm the COR approaches 0 and the ratio grows without bound."],
-        figure=_figure(curves, list(yours)),
+        figure=functools.partial(_figure, curves, list(yours)),
     )
 
 

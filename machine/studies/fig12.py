@@ -13,6 +13,8 @@ matches. The grips are not tuned to the paper.
 
 from __future__ import annotations
 
+import functools
+
 from solver.ball import load_ball
 from solver.bat import load_bat
 from solver.grip import RUBBER_GRIPS
@@ -152,7 +154,8 @@ def run(ctx: StudyContext) -> StudyOutput:
                                     for n, c in curves.items()},
                  "cop_mm": cop, "paper_cop_mm": paper_cop, "ash_sweet_spot_mm": spot,
                  "sweet_spot_minus_cop_mm": outside},
-        checks=checks, notes=notes, figure=_figure(curves, cop, paper_cop, list(yours)),
+        checks=checks, notes=notes,
+        figure=functools.partial(_figure, curves, cop, paper_cop, list(yours)),
     )
 
 

@@ -6,6 +6,8 @@ force or duration, so the study reports batrig's and leaves the comparison to th
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from solver.ball import load_ball
@@ -43,7 +45,7 @@ def run(ctx: StudyContext) -> StudyOutput:
         rows=rows, derived=derived, checks=checks,
         notes=["Compare with the paper's Fig 2 by eye: the digitised experiment is not in the "
                "text. `batrig fit-ball` fits G0 and beta to a measured curve."],
-        figure=_figure(o.t_s - start, o.force_N),
+        figure=functools.partial(_figure, o.t_s - start, o.force_N),
     )
 
 

@@ -7,6 +7,8 @@ and MOI rise 15 % and the CG stays.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from solver.ball import load_ball
@@ -72,7 +74,7 @@ def run(ctx: StudyContext) -> StudyOutput:
                "'Parabolic' is judged as one interior peak; a single parabola fits the whole "
                "grid only roughly (R² in the table): the model's curve is skewed, nearly "
                "straight inside 650 mm and falling faster beyond the peak."],
-        figure=_figure(curves),
+        figure=functools.partial(_figure, curves),
     )
 
 

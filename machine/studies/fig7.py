@@ -9,6 +9,8 @@ spot (their own restitution) and reports the bat's vibration energy per impact.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from solver.ball import load_ball
@@ -113,7 +115,7 @@ def run(ctx: StudyContext) -> StudyOutput:
                     "pitch_speed_mps": s.pitch_speed_m_s, "locations_mm": list(s.locations_mm),
                     "mesh": s.mesh},
         rows=rows, derived=derived, checks=checks, notes=notes,
-        figure=_figure(curves, split),
+        figure=functools.partial(_figure, curves, split),
     )
 
 

@@ -9,6 +9,7 @@ separates what the mass distribution does from what bat flexibility and the hoop
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -86,7 +87,7 @@ def run(ctx: StudyContext) -> StudyOutput:
                     "pitch_speed_mps": s.pitch_speed_m_s, "locations_mm": list(s.locations_mm),
                     "mesh": s.mesh, "rigid_limit_moduli_scale": RIGID_SCALE},
         rows=curve_rows(curves, ids), derived=derived, checks=checks, notes=notes,
-        figure=_figure(curves, list(yours)),
+        figure=functools.partial(_figure, curves, list(yours)),
     )
 
 

@@ -7,6 +7,8 @@ Fig 10's constant speed, omega = 49 rad/s; the walls scale as wallscale.py says.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from solver.ball import load_ball
@@ -64,7 +66,7 @@ def run(ctx: StudyContext) -> StudyOutput:
                     "mesh": s.mesh},
         rows=rows, derived={"walls": per_wall}, checks=checks,
         notes=[_impulse_note(walls)],
-        figure=_figure(bats, outcomes),
+        figure=functools.partial(_figure, bats, outcomes),
     )
 
 

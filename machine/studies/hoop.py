@@ -11,6 +11,7 @@ modes of hollow bats 1000-2500 Hz, an aluminum bat's ping at 2200 Hz).
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -78,7 +79,7 @@ def run(ctx: StudyContext) -> StudyOutput:
                     "swing_speed_mps": s.swing_speed_m_s, "pitch_speed_mps": s.pitch_speed_m_s,
                     "walls_mm": list(s.walls_mm), "mesh": s.mesh},
         rows=rows, derived={"bats": table}, checks=checks, notes=[_note(table, s.location_mm)],
-        figure=_figure(table))
+        figure=functools.partial(_figure, table))
 
 
 def _frequency_check(table: dict) -> Check:

@@ -10,6 +10,7 @@ import csv
 import dataclasses
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -40,7 +41,9 @@ class Check:
 @dataclass
 class StudyOutput:
     """Everything a study produced; rows are tidy (one dict per point, same keys); the plot
-    as a matplotlib figure, or already rendered as PNG bytes (png wins if both)."""
+    as a matplotlib figure (or the call that makes it: a study's figure is made where it is
+    drawn, off the thread that feeds the workers), or already rendered as PNG bytes (png
+    wins if both)."""
 
     name: str
     title: str
@@ -49,25 +52,29 @@ class StudyOutput:
     derived: dict[str, Any]
     checks: list[Check]
     notes: list[str] = field(default_factory=list)
-    figure: Figure | None = None
+    figure: Figure | Callable[[], Figure] | None = None
     png: bytes | None = None
+
+    def made_figure(self) -> Figure | None:
+        """The figure, made now if the study gave the call that makes it."""
+        return self.figure() if callable(self.figure) else self.figure
 
     @property
     def has_plot(self) -> bool:
         """True if the study has a plot (a figure or its PNG)."""
         return self.png is not None or self.figure is not None
 
-    def as_json(self) -> dict[str, Any]:
-        """The content of NAME.json."""
-        return _clean({
+    def as_json(self, rows: bool = True) -> dict[str, Any]:
+        """The content of NAME.json (without its rows if not `rows`: a summary)."""
+        doc = {
             "study": self.name,
             "title": self.title,
             "conditions": self.conditions,
             "derived": self.derived,
             "checks": [dataclasses.asdict(c) for c in self.checks],
             "notes": self.notes,
-            "rows": self.rows,
-        })
+        }
+        return _clean({**doc, "rows": self.rows} if rows else doc)
 
 
 def _clean(value: Any) -> Any:
@@ -114,7 +121,7 @@ def write_study(result: StudyOutput, folder: Path) -> dict[str, Path]:
     if png is None and result.figure is not None:
         from .plots import png_bytes
 
-        png = png_bytes(result.figure)
+        png = png_bytes(result.made_figure())
     if png is not None:
         paths["png"] = folder / f"{result.name}.png"
         with open_replacing(paths["png"], "wb", error=StudyError) as fh:

@@ -38,6 +38,7 @@ from .settings import StudySettings
 
 STUDY_FORMAT = 1  # bump when the layout of an entry changes
 LIBRARIES = ("numpy", "scipy", "numba", "matplotlib", "pillow")
+FILE_WRITERS = 4  # threads that store finished studies and write their files
 _TUPLE = "__tuple__"  # the JSON object that stands for a tuple (JSON has only lists)
 
 
@@ -228,17 +229,28 @@ def _run(name: str, settings: StudySettings, runner: Runner, progress: Progress 
     return ran if ran is not None else _execute(name, key, settings, runner, progress)
 
 
-def _finish(ran: _Ran, store: StudyStore | None) -> StudyOutput:
-    """A run study's output with its figure drawn to PNG, stored; a stored one as it is."""
+def _drawn(ran: _Ran) -> StudyOutput:
+    """A run study's output with its figure made and drawn to PNG; a stored one as it is."""
     if ran.stored:
         return ran.output
     from .plots import png_bytes
 
     o = ran.output
-    o = dataclasses.replace(o, figure=None, png=None if o.figure is None else png_bytes(o.figure))
-    if store is not None and ran.key is not None:
-        store.write(ran.key, StudyEntry(o, ran.points))
-    return o
+    figure = o.made_figure()
+    return dataclasses.replace(o, figure=None, png=None if figure is None else png_bytes(figure))
+
+
+def _keep(ran: _Ran, output: StudyOutput, store: StudyStore | None) -> None:
+    """Store a run study's drawn output (a stored one is there already)."""
+    if not ran.stored and store is not None and ran.key is not None:
+        store.write(ran.key, StudyEntry(output, ran.points))
+
+
+def _finish(ran: _Ran, store: StudyStore | None) -> StudyOutput:
+    """A run study's output with its figure drawn to PNG, stored; a stored one as it is."""
+    output = _drawn(ran)
+    _keep(ran, output, store)
+    return output
 
 
 def run_study(name: str, settings: StudySettings, runner: Runner,
@@ -254,15 +266,16 @@ def run_study(name: str, settings: StudySettings, runner: Runner,
 
 
 class StudyWriter:
-    """Runs studies one after another and finishes each (draws its figure, stores it, writes
-    NAME.csv/json/png into `out_dir`) on one background thread, so the workers compute the
-    next study's points while matplotlib draws; a context manager.
+    """Runs studies one after another and finishes each (makes and draws its figure on one
+    background thread; stores it and writes NAME.csv/json/png into `out_dir` on others), so
+    the workers compute the next study's points while matplotlib draws; a context manager.
 
-    Drawing (Agg, pure Python and C++) would otherwise leave the workers idle between
-    studies. The thread draws one finished figure while this thread only builds the next
-    (no figure is touched by both); matplotlib's font cache is per thread. A static study
-    (no points: the tables) runs on that thread too, so the point studies after it start
-    at once and the workers do not wait for it (table1's profile scan takes seconds).
+    Making and drawing a figure (Agg, pure Python and C++) would otherwise leave the workers
+    idle between studies; one thread does all of matplotlib's work. A static study (no
+    points: the tables) runs on that thread too, so the point studies after it start at once
+    and the workers do not wait for it (table1's profile scan takes seconds). The files are
+    written by threads of their own: each is flushed to disk before it replaces the old one
+    (5-15 ms, mostly waiting), and a run that the store answers whole is only that.
     """
 
     def __init__(self, settings: StudySettings, runner: Runner, out_dir: Path,
@@ -275,13 +288,15 @@ class StudyWriter:
         self._stack = ExitStack()
         self._styled = False
         self._thread = ThreadPoolExecutor(1, thread_name_prefix="batrig-study-writer")
-        self._pending: list[Future[tuple[StudyOutput, dict[str, Path]]]] = []
+        self._files = ThreadPoolExecutor(FILE_WRITERS, thread_name_prefix="batrig-study-files")
+        self._pending: list[Future[Future[tuple[StudyOutput, dict[str, Path]]]]] = []
 
     def __enter__(self) -> StudyWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self._thread.shutdown(wait=True, cancel_futures=True)
+        self._files.shutdown(wait=True, cancel_futures=True)
         self._stack.close()
 
     def _style(self) -> None:
@@ -295,22 +310,31 @@ class StudyWriter:
         """Run study `name` now (or read it from the store; a static one in the background);
         finish it in the background."""
         key, ran = _stored(name, self.settings, self.runner, progress, self.store, self.read)
-        if ran is None:
-            self._style()
-            if name in STATIC:
-                self._pending.append(self._thread.submit(self._run_and_write, name, key))
-                return
-            ran = _execute(name, key, self.settings, self.runner, progress)
-        self._pending.append(self._thread.submit(self._finish_and_write, ran))
+        if ran is not None:
+            done: Future[Future[tuple[StudyOutput, dict[str, Path]]]] = Future()
+            done.set_result(self._files.submit(self._write, ran, ran.output))
+            self._pending.append(done)
+            return
+        self._style()
+        if name in STATIC:
+            self._pending.append(self._thread.submit(self._run_and_draw, name, key))
+            return
+        ran = _execute(name, key, self.settings, self.runner, progress)
+        self._pending.append(self._thread.submit(self._draw, ran))
 
-    def _run_and_write(self, name: str, key: str | None) -> tuple[StudyOutput, dict[str, Path]]:
-        return self._finish_and_write(_execute(name, key, self.settings, self.runner, None))
+    def _run_and_draw(self, name: str,
+                      key: str | None) -> Future[tuple[StudyOutput, dict[str, Path]]]:
+        return self._draw(_execute(name, key, self.settings, self.runner, None))
 
-    def _finish_and_write(self, ran: _Ran) -> tuple[StudyOutput, dict[str, Path]]:
-        output = _finish(ran, self.store)
+    def _draw(self, ran: _Ran) -> Future[tuple[StudyOutput, dict[str, Path]]]:
+        output = _drawn(ran)
+        return self._files.submit(self._write, ran, output)
+
+    def _write(self, ran: _Ran, output: StudyOutput) -> tuple[StudyOutput, dict[str, Path]]:
+        _keep(ran, output, self.store)
         return output, write_study(output, self.out_dir)
 
     def results(self) -> list[tuple[StudyOutput, dict[str, Path]]]:
         """(output, files written by kind) of every study submitted, in order; raises what
         finishing one raised."""
-        return [f.result() for f in self._pending]
+        return [f.result().result() for f in self._pending]

@@ -5,6 +5,7 @@ CG 5 mm, MOI 1 %, COP 5 mm, bend 1 % of the paper's prediction.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -62,7 +63,7 @@ def table1() -> StudyOutput:
         checks=checks,
         notes=["Ash and aluminum were fitted to Table 1 (tools/fit_profiles.py); 'reinforced' is "
                "ash plus the sleeve, so its row is a prediction.", _ash_f1_note()],
-        figure=_bars(rows, "Table 1: batrig against the paper"),
+        figure=functools.partial(_bars, rows, "Table 1: batrig against the paper"),
     )
 
 
@@ -127,7 +128,7 @@ def table5() -> StudyOutput:
         name="table5", title="Table 5: three-point bend, 70 kgf at 430 mm, supports 150/710 mm",
         conditions={"load_N": 686.5, "supports_mm": [150.0, 710.0], "bats": list(TABLE5_BATS)},
         rows=rows, derived={r["bat"] + "." + r["quantity"]: r["batrig"] for r in rows},
-        checks=checks, notes=notes, figure=_bend_bars(rows),
+        checks=checks, notes=notes, figure=functools.partial(_bend_bars, rows),
     )
 
 
