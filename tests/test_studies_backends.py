@@ -277,3 +277,41 @@ def test_a_batch_ends_on_runs_of_one_modal_model() -> None:
     singles = [c for c, n in zip(chunks, locations, strict=True) if n == 1]
     assert sum(map(len, singles)) >= 2 * size  # two workers' last runs' worth
     assert locations == sorted(locations, reverse=True)  # the short runs come last
+
+
+def test_the_pool_starts_its_workers_without_holding_up_the_caller(monkeypatch) -> None:
+    # Forking a worker waits for the fork server to load the solver (seconds): the pool's
+    # constructor must return before that, and the first map must wait for it.
+    import threading
+    from concurrent.futures import Future
+
+    from machine.studies import backends
+
+    release = threading.Event()
+
+    class SlowStart:
+        """An executor whose submit blocks as a fork waiting for the fork server does."""
+
+        def __init__(self, *args, **kwargs) -> None:
+            self.submitted = 0
+
+        def submit(self, fn, *args):
+            assert release.wait(10.0)
+            self.submitted += 1
+            done: Future = Future()
+            done.set_result(None)  # a started worker (its pid, in the real pool)
+            return done
+
+        def shutdown(self, *args, **kwargs) -> None:
+            pass
+
+    monkeypatch.setattr(backends, "ProcessPoolExecutor", SlowStart)
+    pool = LocalPool(2)
+    try:
+        assert not pool._starting.done() and pool._pool.submitted == 0
+        release.set()
+        pool.wait_ready()
+        assert pool._pool.submitted == 2
+    finally:
+        release.set()
+        pool.close()

@@ -9,6 +9,7 @@ import json
 import math
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
@@ -178,3 +179,42 @@ def test_run_study_stores_and_answers_without_the_runner(tmp_path) -> None:
         again = run_study("table1", settings, runner, store=store)
         assert runner._backend is None
     assert again.rows == first.rows and again.png == first.png and first.png is not None
+
+
+def test_matplotlib_runs_on_the_writer_thread_only_and_a_table_asks_no_points(
+        first, monkeypatch) -> None:
+    # The thread that feeds the workers must never wait on matplotlib (making or drawing a
+    # figure), and table1, which the writer thread runs while fig2 and fig8 ask for points,
+    # must not be stored with their points (every point here comes from the point cache).
+    from matplotlib.figure import Figure
+
+    from machine.studies.cache import ResultCache
+    from machine.studies.grid import parse_locations, parse_walls
+
+    root, _ = first
+    threads: list[str] = []
+    made = Figure.__init__
+
+    def record(self, *args, **kwargs):
+        threads.append(threading.current_thread().name)
+        made(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "__init__", record)
+    settings = StudySettings(mesh="coarse", locations_mm=parse_locations("500:800:100"),
+                             walls_mm=parse_walls("2.5,3.5"))
+    store = StudyStore(root / "threads-store")
+    names = ("table1", "fig2", "fig8")
+    with Runner(2, cache=ResultCache(root / "cache")) as runner, \
+            studycache.StudyWriter(settings, runner, root / "threads", store) as writer:
+        for name in names:
+            writer.submit(name)
+        done = writer.results()
+        assert runner._backend is None and runner.stats.computed == 0
+    assert [o.name for o, _ in done] == list(names)
+    assert len(threads) == len(names) and all(t.startswith("batrig-study-writer") for t in threads)
+    stored = [store.read(study_key(n, settings)) for n in names]
+    assert stored[0] is not None and stored[0].points == ()
+    assert all(s is not None and s.points for s in stored[1:])
+    written = _bytes(root / "threads")
+    assert written == {k: v for k, v in _bytes(root / "first").items()
+                       if k.split(".")[0] in names}

@@ -17,6 +17,7 @@ import functools
 import hashlib
 import json
 import zipfile
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -53,12 +54,18 @@ def solver_version() -> str:
 @functools.lru_cache(maxsize=1)
 def library_versions() -> list[str]:
     """numpy, scipy and numba versions: the last bits of a result may change with them."""
-    # Imported here: a run that a stored study answers whole never loads numba.
-    import numba
     import numpy as np
     import scipy
 
-    return [np.__version__, scipy.__version__, numba.__version__]
+    # numba's from its installed metadata (its __version__ where there is none): the parent
+    # of a sweep hashes points but never runs one, and need not load numba and LLVM for that.
+    try:
+        numba_version = version("numba")
+    except PackageNotFoundError:
+        import numba
+
+        numba_version = numba.__version__
+    return [np.__version__, scipy.__version__, numba_version]
 
 
 def canonical(value: Any) -> Any:

@@ -14,10 +14,8 @@ import numpy as np
 
 from solver.ball import Ball
 from solver.bat import Bat
-from solver.batimpact import bat_impact
 from solver.grip import Grip
 from solver.pivotfilter import DEFAULT_CUTOFF_HZ
-from solver.wall import wall_impact
 
 
 @dataclass(frozen=True)
@@ -79,6 +77,11 @@ class Outcome:
 
 def evaluate(point: Point) -> Outcome:
     """Run the solver for one point (deterministic: the same point gives the same bits)."""
+    # Imported here: the process that sends points to workers (and hashes them) never runs
+    # one, and so never loads numba, LLVM and the FE modules.
+    from solver.batimpact import bat_impact
+    from solver.wall import wall_impact
+
     if isinstance(point, WallPoint):
         w = wall_impact(point.ball, point.speed_m_s, mesh=point.mesh)
         values: dict[str, Any] = {
