@@ -19,7 +19,10 @@ import sys
 from collections.abc import Iterable
 from pathlib import Path
 
-KEEP = 6  # source versions whose compiled kernels stay on disk (a developer's recent edits)
+# Source versions whose compiled kernels stay on disk: a developer's recent edits, across
+# the git worktrees one works in at once (a full set is ~20 MB; 6 was found too few with four
+# worktrees editing solver/, which then recompiled kernels for ~10 s each time).
+KEEP = 12
 # `from .x import a, b`: the dots, the module, the names (re and hashlib are imported where
 # they are used: a process that never loads numba, the CLI's help, pays for neither).
 _IMPORT = r"^\s*from\s+(\.*)([\w.]*)\s+import\s+([\w, ()]+)"
