@@ -18,7 +18,7 @@ from . import ballfe
 from .ball import Ball
 from .bat import Bat
 from .batmodal import bat_modal, swing_omega
-from .batresponse import bat_response
+from .batresponse import bat_response, swing_target
 from .errors import ModelError
 from .grip import Grip
 from .pivotfilter import DEFAULT_CUTOFF_HZ, check_cutoff, lowpass
@@ -145,7 +145,8 @@ def bat_impact(
     check_cutoff(reaction_cutoff_hz, RESPONSE_SAMPLE_S)
     modal = bat_modal(bat, location_m, n_modes=n_modes, grip=grip)
     omega1 = swing_omega(bat, swing_speed_m_s)
-    run = ballfe.impact(ball, pitch_speed_m_s, modal.target(omega1), mesh=mesh, options=options)
+    run = ballfe.impact(ball, pitch_speed_m_s, swing_target(modal, omega1), mesh=mesh,
+                       options=options)
     t_first = float(run.t_s[np.argmax(run.force_N > 0)]) if np.any(run.force_N > 0) else 0.0
     tail = np.arange(run.t_s[-1] + RESPONSE_SAMPLE_S, t_first + RESPONSE_WINDOW_S,
                      RESPONSE_SAMPLE_S)

@@ -22,10 +22,11 @@ import numpy as np
 
 from .bat import Bat
 from .batmodal import CACHE_SIZE, BatModal, bat_modal
-from .batresponse_kernels import complex_mode_history, modal_history
+from .batresponse_kernels import complex_mode_history, pinned_response
 from .beam import element_stiffnesses
 from .grip import Grip
 from .section import Layer, Section, layers, section
+from .target import ModalTarget
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,12 @@ class ResponseMaps:
     stress_q: np.ndarray  # (n_nodes, nm): outer-fibre stress per modal coordinate
     core_stress_q: np.ndarray  # (n_nodes, nm): the core's (wood's) outer fibre
     damped: DampedModes | None = None  # the grip's coupled system; None for the pin
+    # The model's target with the bat at rest, validated once (swing_target sets the
+    # swing's rate on it), and the stress maps transposed, (nm, n_nodes) C-contiguous, as
+    # pinned_response's block products take them.
+    at_rest: ModalTarget | None = None
+    stress_t: np.ndarray | None = None
+    core_stress_t: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -162,40 +169,58 @@ def _maps(modal: BatModal) -> ResponseMaps:
     stress = mom * outer_fibre_factor(modal, sec=sec, stack=stack)[:, None]
     core = mom * outer_fibre_factor(modal, 0, sec=sec, stack=stack)[:, None]
     if modal.grip is None:
-        return ResponseMaps(modal.K_full[p, free] @ modal.shapes, np.zeros(nm),
+        maps = ResponseMaps(modal.K_full[p, free] @ modal.shapes, np.zeros(nm),
                             modal.M_full[p, free] @ modal.shapes, stress, core)
-    # The grip's force on the bat: -k w_p - c w_p'.
-    psi = modal.pivot_shape
-    return ResponseMaps(-modal.grip.stiffness_N_m * psi, -modal.grip.damping_N_s_m * psi,
-                        np.zeros(nm), stress, core, damped_modes(modal))
+    else:
+        # The grip's force on the bat: -k w_p - c w_p'.
+        psi = modal.pivot_shape
+        maps = ResponseMaps(-modal.grip.stiffness_N_m * psi, -modal.grip.damping_N_s_m * psi,
+                            np.zeros(nm), stress, core, damped_modes(modal))
+    extra = {"at_rest": modal.target(0.0), "stress_t": np.ascontiguousarray(stress.T),
+             "core_stress_t": np.ascontiguousarray(core.T)}
+    for arr in (maps.pivot_q, maps.pivot_qd, maps.pivot_qdd, stress, core,
+                extra["stress_t"], extra["core_stress_t"]):
+        arr.setflags(write=False)
+    return ResponseMaps(**{**maps.__dict__, **extra})
+
+
+def swing_target(modal: BatModal, omega_rad_s: float) -> ModalTarget:
+    """modal.target(omega_rad_s), the bat swinging at omega_rad_s (rad/s) about the pivot,
+    made from the model's target at rest (kept with its response maps)."""
+    rest = response_maps(modal).at_rest
+    qd0 = np.zeros(rest.n_modes)
+    qd0[0] = omega_rad_s * np.sqrt(modal.moi_kgm2)  # as BatModal.target writes it
+    return rest.with_rates(qd0)
 
 
 def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarray) -> BatResponse:
     """Pivot reaction and peak outer-fibre bending stress of a bat under contact force F(t)."""
-    target = modal.target(omega1)
+    target = swing_target(modal, omega1)
     nt, nm = len(t), len(modal.omega)
-    q = np.empty((nt, nm))
-    qd = np.empty((nt, nm))
     t = np.ascontiguousarray(t, dtype=np.float64)
     force = np.ascontiguousarray(force, dtype=np.float64)
     maps = response_maps(modal)
     if maps.damped is None:
-        modal_history(target.omega_rad_s, target.zeta, target.phi, target.q0, target.qd0, t,
-                      force, q, qd)
-        # qdd = -omega^2 q - 2 zeta omega q' - F phi, term by term in place (two (nt, nm)
-        # arrays instead of five: each is fresh memory, and page faults cost more than the
-        # arithmetic).
-        qdd = np.multiply(-(modal.omega**2)[None, :], q)
-        term = np.multiply(2.0 * (target.zeta * modal.omega)[None, :], qd)
-        np.subtract(qdd, term, out=qdd)
-        np.subtract(qdd, np.outer(force, target.phi, out=term), out=qdd)
         # At the pinned DOF the equation of motion reads K u + M u'' = R, the force the pin
         # exerts on the bat (+z, the swing direction; the ball pushes along -z). The modal
         # damping is the shell modes', whose DOFs do not touch the pivot's: no C u' term.
-        reaction = q @ maps.pivot_q + qdd @ maps.pivot_qdd
-    else:
-        _damped_history(maps.damped, target.phi, target.q0, target.qd0, t, force, q, qd)
-        reaction = q @ maps.pivot_q + qd @ maps.pivot_qd
+        # One pass over the samples: no (samples x modes) history is stored.
+        reaction = np.empty(nt)
+        stress = np.empty(len(modal.beam.x))
+        sleeved = modal.bat.sleeves != ()
+        core = np.empty(len(modal.beam.x)) if sleeved else stress
+        q_end, qd_end = np.empty(nm), np.empty(nm)
+        work, structural = pinned_response(
+            target.omega_rad_s, target.zeta, target.phi, target.q0, target.qd0, t, force,
+            maps.pivot_q, maps.pivot_qdd, maps.stress_t, maps.core_stress_t, sleeved,
+            reaction, stress, core, q_end, qd_end)
+        return BatResponse(t, reaction, modal.beam.x, stress, q_end, qd_end, core,
+                           ledger_terms(modal, target.q0, target.qd0, q_end, qd_end, work,
+                                        0.0, 0.0, structural))
+    q = np.empty((nt, nm))
+    qd = np.empty((nt, nm))
+    _damped_history(maps.damped, target.phi, target.q0, target.qd0, t, force, q, qd)
+    reaction = q @ maps.pivot_q + qd @ maps.pivot_qd
     stress = _peak_abs(q, maps.stress_q)
     core = stress if modal.bat.sleeves == () else _peak_abs(q, maps.core_stress_q)
     return BatResponse(t, reaction, modal.beam.x, stress, q[-1].copy(), qd[-1].copy(), core,
@@ -238,18 +263,9 @@ def response_ledger(modal: BatModal, phi: np.ndarray, t: np.ndarray, force: np.n
     the residual checks the damped integration. grip_stored_J (the spring's energy at the
     end) is part of bat_vibration_J.
     """
-    omega = modal.omega
-    rigid = omega == 0.0
-
-    def split(k: int) -> tuple[float, float]:
-        e = 0.5 * qd[k] ** 2 + 0.5 * (omega * q[k]) ** 2
-        return float(e[rigid].sum()), float(e[~rigid].sum())
-
     def integral(rate: np.ndarray) -> float:
         return float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)))
 
-    rigid_in, vib_in = split(0)
-    rigid_out, vib_out = split(-1)
     w = q @ phi
     work = float(-(0.5 * (force[1:] + force[:-1])) @ np.diff(w))
     lost = 0.0
@@ -259,7 +275,23 @@ def response_ledger(modal: BatModal, phi: np.ndarray, t: np.ndarray, force: np.n
         lost = integral(modal.grip.damping_N_s_m * (qd @ psi) ** 2)
         stored = 0.5 * modal.grip.stiffness_N_m * float(q[-1] @ psi) ** 2
     zeta = modal.zeta
-    structural = integral(qd**2 @ (2.0 * zeta * omega)) if np.any(zeta > 0.0) else 0.0
+    structural = integral(qd**2 @ (2.0 * zeta * modal.omega)) if np.any(zeta > 0.0) else 0.0
+    return ledger_terms(modal, q[0], qd[0], q[-1], qd[-1], work, lost, stored, structural)
+
+
+def ledger_terms(modal: BatModal, q_in: np.ndarray, qd_in: np.ndarray, q_out: np.ndarray,
+                 qd_out: np.ndarray, work: float, lost: float, stored: float,
+                 structural: float) -> dict[str, float]:
+    """response_ledger's dict (J) from the states at both ends and the integrated terms."""
+    omega = modal.omega
+    rigid = omega == 0.0
+
+    def split(q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
+        e = 0.5 * qd**2 + 0.5 * (omega * q) ** 2
+        return float(e[rigid].sum()), float(e[~rigid].sum())
+
+    rigid_in, vib_in = split(q_in, qd_in)
+    rigid_out, vib_out = split(q_out, qd_out)
     return {"bat_in_J": rigid_in + vib_in, "work_by_ball_J": work, "bat_rigid_J": rigid_out,
             "bat_vibration_J": vib_out, "grip_stored_J": stored, "grip_dissipated_J": lost,
             "dissipated_structural_J": structural,

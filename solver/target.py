@@ -68,6 +68,18 @@ class ModalTarget:
             raise ModelError("ModalTarget: zeta must be in [0, 1), and 0 for rigid-body modes")
         object.__setattr__(self, "zeta", zeta)
 
+    def with_rates(self, qd0: np.ndarray) -> ModalTarget:
+        """This target with the initial modal rates qd0 (sqrt(kg) m/s) in place of its own.
+
+        The other arrays were validated when this target was made and are read-only, so
+        they are shared, not checked again: a bat's swing changes only its rigid mode's
+        rate, and a repeated impact pays for one array's check instead of six.
+        """
+        out = object.__new__(ModalTarget)
+        out.__dict__.update(self.__dict__)
+        object.__setattr__(out, "qd0", _vector("qd0", qd0, self.n_modes))
+        return out
+
     @property
     def n_modes(self) -> int:
         """Number of modes."""

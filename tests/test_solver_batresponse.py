@@ -67,3 +67,82 @@ def test_slow_force_bending_moment_matches_statics() -> None:
     i = int(np.argmin(np.abs(resp.x_m - s)))
     assert resp.x_m[i] == pytest.approx(s, abs=0.005)
     assert resp.peak_stress_Pa[i] == pytest.approx(expected, rel=0.03)
+
+
+def _history_response(modal, omega1: float, t: np.ndarray, f: np.ndarray) -> dict:  # noqa: ANN001
+    """The pinned response the way bat_response computed it before it was fused: the whole
+    modal history stored (the same exact steps, sample by sample), then numpy's maps."""
+    from solver.ballfe_kernels import modal_advance, modal_coefficients
+    from solver.batresponse import response_maps
+    from solver.batresponse_kernels import H_REUSE
+
+    target = modal.target(omega1)
+    nm = len(modal.omega)
+    q = np.empty((len(t), nm))
+    qd = np.empty_like(q)
+    q[0], qd[0] = target.q0, target.qd0
+    coef = [np.empty(nm) for _ in range(5)]
+    h_made = -1.0
+    for i in range(1, len(t)):
+        h = t[i] - t[i - 1]
+        if abs(h - h_made) > H_REUSE * h:
+            h_made = h
+            modal_coefficients(target.omega_rad_s, target.zeta, h, *coef)
+        modal_advance(target.omega_rad_s, target.phi, q[i - 1], qd[i - 1],
+                      0.5 * (f[i - 1] + f[i]), *coef, q[i], qd[i])
+    maps = response_maps(modal)
+    qdd = -(modal.omega**2) * q - 2.0 * target.zeta * modal.omega * qd - np.outer(f, target.phi)
+    w = q @ target.phi
+    rate = qd**2 @ (2.0 * target.zeta * modal.omega)
+    return {"reaction": q @ maps.pivot_q + qdd @ maps.pivot_qdd,
+            "stress": np.abs(q @ maps.stress_q.T).max(axis=0),
+            "core": np.abs(q @ maps.core_stress_q.T).max(axis=0),
+            "q": q[-1], "qd": qd[-1],
+            "work": float(-(0.5 * (f[1:] + f[:-1])) @ np.diff(w)),
+            "structural": float(np.sum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t)))}
+
+
+@pytest.mark.parametrize("name", ["ash", "aluminum", "reinforced-braided"])
+def test_fused_response_is_the_stored_history(name: str) -> None:
+    # The one-pass kernel (blocks of stress products, sums reordered) against the stored
+    # history: the same steps, so the states agree to the bit; the maps and sums are
+    # reordered, 1e-12 relative is 1e4 ulp of room for that and nothing a wrong sign, a
+    # sample off by one or a lost block would stay within. Non-uniform steps (as the FE
+    # ball's), a block boundary (BLOCK) crossed several times, the shell modes' damping
+    # (aluminum) and a sleeve's core stress (braided) are all in.
+    from solver.batresponse_kernels import BLOCK
+
+    bat = load_bat(name)
+    modal = bat_modal(bat, 0.68)
+    omega1 = swing_omega(bat, 22.0)
+    h = np.where(np.arange(3 * BLOCK + 7) < BLOCK, 0.9e-6, 5e-6)
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    f = np.where(t < 6e-4, 8000.0 * np.sin(np.pi * t / 6e-4), 0.0)
+    old = _history_response(modal, omega1, t, f)
+    new = bat_response(modal, omega1, t, f)
+    assert np.array_equal(new.q_final, old["q"]) and np.array_equal(new.qd_final, old["qd"])
+    scale = np.max(np.abs(old["reaction"]))
+    assert np.max(np.abs(new.pivot_reaction_N - old["reaction"])) <= 1e-12 * scale
+    np.testing.assert_allclose(new.peak_stress_Pa, old["stress"], rtol=1e-12)
+    core = old["core"] if bat.sleeves else old["stress"]
+    np.testing.assert_allclose(new.peak_core_stress_Pa, core, rtol=1e-12)
+    assert new.energy["work_by_ball_J"] == pytest.approx(old["work"], rel=1e-12)
+    structural = new.energy["dissipated_structural_J"]
+    if name == "aluminum":
+        assert structural > 0.0 and structural == pytest.approx(old["structural"], rel=1e-12)
+    else:
+        assert structural == 0.0
+
+
+def test_swing_target_is_the_models_target() -> None:
+    # The target made from the model's cached target at rest is the one BatModal.target
+    # makes, to the bit: the FE run sees the same inputs either way.
+    from solver.batresponse import swing_target
+
+    bat = load_bat("aluminum")
+    modal = bat_modal(bat, 0.70)
+    omega1 = swing_omega(bat, 24.0)
+    a, b = swing_target(modal, omega1), modal.target(omega1)
+    for field in ("omega_rad_s", "phi", "q0", "qd0", "rigid", "zeta"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+        assert not getattr(a, field).flags.writeable, field

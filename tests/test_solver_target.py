@@ -62,3 +62,18 @@ def test_modal_step_is_the_exact_solution(omega: float) -> None:
     assert q[0] == pytest.approx(want_q, rel=1e-12)
     assert qd[0] == pytest.approx(want_qd, rel=1e-12)
     assert (w, wd) == pytest.approx((phi * q[0], phi * qd[0]))
+
+
+def test_with_rates_replaces_only_the_rates() -> None:
+    # A swing sets new modal rates on an already validated target: those are checked (their
+    # count and finiteness) and copied; the rest is the same read-only arrays.
+    base = free_mass(2.0, 0.0)
+    moved = base.with_rates(np.array([3.0]))
+    assert moved.qd0.tolist() == [3.0] and base.qd0.tolist() == [0.0]
+    assert moved.omega_rad_s is base.omega_rad_s and moved.phi is base.phi
+    assert not moved.qd0.flags.writeable
+    assert moved.wd0_m_s == pytest.approx(3.0 / np.sqrt(2.0), rel=1e-15)
+    with pytest.raises(ModelError, match="qd0 has 2 entries"):
+        base.with_rates(np.zeros(2))
+    with pytest.raises(ModelError, match="non-finite"):
+        base.with_rates(np.array([np.nan]))
