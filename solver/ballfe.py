@@ -202,6 +202,24 @@ class _Prepared:
     conn: np.ndarray  # chunked connectivity
     ref_chunked: np.ndarray  # chunked reference data
     state0: np.ndarray  # chunked element state of the unstrained ball
+    # Writable copies of the kernels' inputs that they only read, handed to run_impact and
+    # stored_energy alone: the kernels were compiled for writable arrays (a read-only one
+    # would compile them a second time), and one copy here saves seven an impact.
+    # impact()'s post-processing reads the read-only fields above.
+    kernel_inputs: _KernelInputs
+
+
+@dataclass(frozen=True)
+class _KernelInputs:
+    """_Prepared's read-only inputs, writable for the kernels (see _Prepared)."""
+
+    par: np.ndarray
+    mass: np.ndarray
+    on_axis: np.ndarray
+    ref: np.ndarray
+    kpen: np.ndarray
+    conn: np.ndarray
+    ref_chunked: np.ndarray
 
 
 # A sweep runs one ball, mesh and options at many points: about 3 ms of set-up an impact
@@ -224,12 +242,17 @@ def _prepared(ball: Ball, mesh: str, opts: FEOptions, w0_m: float) -> _Prepared:
     dt0 = opts.tssfac * setup.stable_step(x, grid.elements, ref, par)
     kpen = opts.penalty_scale * mass[grid.surface] / dt0**2
     cbar, hist = setup.fresh_state(grid.n_elements)
-    prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen,
-                     el.chunked_conn(grid.elements), el.chunked(ref),
-                     el.chunked(np.hstack([cbar, hist])))
+    conn, ref_chunked = el.chunked_conn(grid.elements), el.chunked(ref)
+    inputs = _KernelInputs(par.copy(), mass.copy(), on_axis.copy(), ref.copy(), kpen.copy(),
+                           conn.copy(), ref_chunked.copy())
+    prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen, conn, ref_chunked,
+                     el.chunked(np.hstack([cbar, hist])), inputs)
     for arr in (par, x, mass, on_axis, ref, kpen, prep.conn, prep.ref_chunked, prep.state0):
         arr.setflags(write=False)
     return prep
+
+
+_DEFAULT_OPTIONS = FEOptions()
 
 
 def impact(
@@ -246,22 +269,16 @@ def impact(
     velocity is in its modal rates, and the two must close.
     """
     closing = _approach_speed(ball, speed_m_s, target)
-    opts = options or FEOptions()
+    opts = options or _DEFAULT_OPTIONS
     prep = _prepared(ball, mesh, opts, target.w0_m)
-    grid, par = prep.grid, prep.par.copy()
+    grid, inputs = prep.grid, prep.kernel_inputs
     speed = float(speed_m_s)
 
     x = prep.x0.copy()
     v = np.zeros_like(x)
     v[:, 1] = -speed
-    mass = prep.mass.copy()
-    on_axis = prep.on_axis.copy()
-    ref = prep.ref.copy()  # writable, as the kernels were compiled for
-    dt0 = prep.dt0
-    kpen = prep.kpen.copy()
-
     ctl = np.zeros(kn.N_CTL)
-    ctl[kn.C_DT0] = dt0
+    ctl[kn.C_DT0] = prep.dt0
     ctl[kn.C_TSSFAC] = opts.tssfac
     ctl[kn.C_T_MAX] = _time_limit(ball, closing, opts)
     ctl[kn.C_RECEDE] = opts.recede_fraction * ball.radius_m
@@ -271,22 +288,24 @@ def impact(
     state = prep.state0.copy()
     q = np.array(target.q0)
     qd = np.array(target.qd0)
-    bufs = [np.zeros(opts.n_samples) for _ in range(4)]
+    # The four histories as rows of one array: one allocation, and one copy of what the
+    # run filled (the kernel writes the samples it takes, so the rest needs no zeros).
+    bufs = np.empty((4, opts.n_samples))
     info = np.zeros(kn.N_INFO)
     kn.run_impact(
         x,
         v,
-        mass,
-        on_axis,
-        prep.conn.copy(),
-        prep.ref_chunked.copy(),
+        inputs.mass,
+        inputs.on_axis,
+        inputs.conn,
+        inputs.ref_chunked,
         state,
-        par,
+        inputs.par,
         np.empty(el.N_GEO * el.CHUNK),
         np.empty((el.n_chunks(ne), el.N_OUT * el.CHUNK)),
         ne,
         grid.surface,
-        kpen,
+        inputs.kpen,
         target.omega_rad_s,
         target.zeta,
         target.phi,
@@ -299,11 +318,12 @@ def impact(
     _raise_on_failure(ball, speed, info)
 
     n = int(info[kn.I_SAMPLES])
-    t_s, force, vel, surf = (b[:n].copy() for b in bufs)
+    t_s, force, vel, surf = bufs[:, :n].copy()
+    mass = prep.mass
     m_ball = 2.0 * math.pi * mass.sum()
     v_com = 2.0 * math.pi * float(mass @ v[:, 1]) / m_ball
     hist = np.ascontiguousarray(el.unchunked(state, ne, el.N_STATE)[:, 4:])
-    strain = 2.0 * math.pi * el.stored_energy(x, grid.elements, ref, hist, par)
+    strain = 2.0 * math.pi * el.stored_energy(x, grid.elements, inputs.ref, hist, inputs.par)
     return ImpactResult(
         t_s=t_s,
         force_N=force,
@@ -318,7 +338,7 @@ def impact(
         ledger=_ledger(ball, speed, target, mass, v, strain, q, qd, info),
         steps=int(info[kn.I_STEPS]),
         n_elements=grid.n_elements,
-        dt_s=dt0,
+        dt_s=prep.dt0,
         dt_min_s=float(info[kn.I_DT_MIN]),
         end_time_s=float(info[kn.I_TIME]),
         stride=int(info[kn.I_STRIDE]),
@@ -327,9 +347,10 @@ def impact(
 
 def pulse_width(t_s: np.ndarray, force_N: np.ndarray, fraction: float) -> float:  # noqa: N803
     """Time (s) from the first up- to the last down-crossing of fraction * peak, interpolated."""
-    if force_N.size < 2 or force_N.max() <= 0.0:
+    peak = force_N.max() if force_N.size else 0.0
+    if force_N.size < 2 or peak <= 0.0:
         return 0.0
-    level = fraction * force_N.max()
+    level = fraction * peak
     above = np.flatnonzero(force_N >= level)
     i, j = int(above[0]), int(above[-1])
     t_up, t_down = float(t_s[i]), float(t_s[j])

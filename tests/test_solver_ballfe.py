@@ -266,3 +266,19 @@ def test_element_step_is_below_the_true_critical_step() -> None:
     true = setup.critical_step(x, mesh.elements, ref, par,
                                mesh.lumped_mass(TRADITIONAL.mass_kg), mesh.axis)
     assert 1.2 < true / estimate < 2.5
+
+
+def test_repeated_impacts_share_set_up_the_kernel_leaves_alone() -> None:
+    # impact() hands run_impact and stored_energy writable copies of the ball's set-up,
+    # made once and shared by every impact of that ball, mesh and options: the kernels
+    # only read them. After impacts they still equal the read-only originals, and a second
+    # impact is the first to the bit.
+    from solver.ballfe import _DEFAULT_OPTIONS, _prepared
+
+    first = impact(TRADITIONAL, 25.0, rigid_wall(), mesh="coarse")
+    second = impact(TRADITIONAL, 25.0, rigid_wall(), mesh="coarse")
+    assert second.final_velocity_m_s == first.final_velocity_m_s
+    assert np.array_equal(second.force_N, first.force_N)
+    prep = _prepared(TRADITIONAL, "coarse", _DEFAULT_OPTIONS, 0.0)
+    for name in ("par", "mass", "on_axis", "ref", "kpen", "conn", "ref_chunked"):
+        assert np.array_equal(getattr(prep.kernel_inputs, name), getattr(prep, name)), name
