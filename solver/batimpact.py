@@ -147,7 +147,8 @@ def bat_impact(
     omega1 = swing_omega(bat, swing_speed_m_s)
     run = ballfe.impact(ball, pitch_speed_m_s, swing_target(modal, omega1), mesh=mesh,
                        options=options)
-    t_first = float(run.t_s[np.argmax(run.force_N > 0)]) if np.any(run.force_N > 0) else 0.0
+    touching = run.force_N > 0
+    t_first = float(run.t_s[np.argmax(touching)]) if touching.any() else 0.0
     tail = np.arange(run.t_s[-1] + RESPONSE_SAMPLE_S, t_first + RESPONSE_WINDOW_S,
                      RESPONSE_SAMPLE_S)
     t_all = np.concatenate([run.t_s, tail])
@@ -159,9 +160,10 @@ def bat_impact(
     approach = pitch_speed_m_s + omega1 * r
     # Inside the grips the fixture, not the bat, takes the load (and the rigid pin of the
     # model overstates the knob's whip there): report the peak where the bat is free.
-    free = resp.x_m >= GRIP_END_M
-    i_peak = int(np.flatnonzero(free)[np.argmax(resp.peak_stress_Pa[free])])
-    i_core = int(np.flatnonzero(free)[np.argmax(resp.peak_core_stress_Pa[free])])
+    free = np.flatnonzero(resp.x_m >= GRIP_END_M)
+    i_peak = int(free[np.argmax(resp.peak_stress_Pa[free])])
+    i_core = (i_peak if resp.peak_core_stress_Pa is resp.peak_stress_Pa
+              else int(free[np.argmax(resp.peak_core_stress_Pa[free])]))
     grid, filtered = lowpass(t_all, resp.pivot_reaction_N, reaction_cutoff_hz,
                              RESPONSE_SAMPLE_S)
     ledger = run.ledger.as_dict()
