@@ -15,6 +15,7 @@ the barrel's modal damping dissipated.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -181,7 +182,7 @@ def _maps(modal: BatModal) -> ResponseMaps:
     for arr in (maps.pivot_q, maps.pivot_qd, maps.pivot_qdd, stress, core,
                 extra["stress_t"], extra["core_stress_t"]):
         arr.setflags(write=False)
-    return ResponseMaps(**{**maps.__dict__, **extra})
+    return dataclasses.replace(maps, **extra)
 
 
 def swing_target(modal: BatModal, omega_rad_s: float) -> ModalTarget:
