@@ -4,9 +4,10 @@ A 2nd-order Butterworth run forward and backward (scipy.signal.sosfiltfilt: zero
 the filtered peak is not delayed, and the magnitude response is squared, -6 dB at the
 cut-off). The reaction's samples are not uniform (the FE ball's steps, then the response
 tail), so it is first interpolated onto a uniform grid of the tail's spacing. The
-forward-backward pass is one numba kernel doing scipy's arithmetic in scipy's order (its
-result is scipy's to the bit, a test holds it): scipy's own call spends ~0.3 ms an impact
-in Python around ~20 us of filtering.
+forward-backward pass is one numba kernel (pivotfilter_kernels) doing scipy's arithmetic
+in scipy's order (its result is scipy's to the bit here): scipy's own call spends ~0.3 ms
+an impact in Python around ~20 us of filtering. This module loads neither numba nor scipy
+when imported (the studies read DEFAULT_CUTOFF_HZ from it without computing anything).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
-import numba
 import numpy as np
 
 from .errors import ModelError
@@ -47,6 +47,8 @@ def lowpass(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
     if uniform.shape[0] <= edge:
         raise ModelError(f"reaction history of {uniform.shape[0]} samples is too short to "
                          f"filter: need more than {edge}")
+    from .pivotfilter_kernels import sosfiltfilt  # numba: loaded only where a filter runs
+
     return grid, sosfiltfilt(sos, zi, uniform, edge)
 
 
@@ -61,40 +63,3 @@ def _sections(cutoff_hz: float, sample_s: float) -> tuple[np.ndarray, np.ndarray
     sos.setflags(write=False)
     zi.setflags(write=False)
     return sos, zi
-
-
-# Not fastmath: the products and sums are scipy's, in its order, without fused multiply-adds.
-@numba.njit(cache=True, nogil=True)
-def sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, edge: int) -> np.ndarray:
-    """scipy.signal.sosfiltfilt(sos, x) with odd padding of edge samples (0 < edge < len x);
-    zi: scipy.signal.sosfilt_zi(sos). Returns the filtered signal (len x)."""
-    n = x.shape[0]
-    ext = np.empty(n + 2 * edge)
-    for i in range(edge):
-        ext[i] = 2.0 * x[0] - x[edge - i]
-        ext[n + edge + i] = 2.0 * x[n - 1] - x[n - 2 - i]
-    ext[edge:edge + n] = x
-    _sosfilt(sos, zi, ext[0], ext, 1)
-    _sosfilt(sos, zi, ext[ext.shape[0] - 1], ext, -1)
-    return ext[edge:edge + n].copy()
-
-
-@numba.njit(cache=True, nogil=True)
-def _sosfilt(sos: np.ndarray, zi: np.ndarray, x0: float, y: np.ndarray, direction: int) -> None:
-    """Filter y in place, forward (direction 1) or backward (-1), from the state zi x0:
-    scipy's direct form II transposed, section after section at each sample."""
-    ns = sos.shape[0]
-    z = np.empty((ns, 2))
-    for s in range(ns):
-        z[s, 0] = zi[s, 0] * x0
-        z[s, 1] = zi[s, 1] * x0
-    n = y.shape[0]
-    for m in range(n):
-        i = m if direction > 0 else n - 1 - m
-        x_cur = y[i]
-        for s in range(ns):
-            x_new = sos[s, 0] * x_cur + z[s, 0]
-            z[s, 0] = sos[s, 1] * x_cur - sos[s, 4] * x_new + z[s, 1]
-            z[s, 1] = sos[s, 2] * x_cur - sos[s, 5] * x_new
-            x_cur = x_new
-        y[i] = x_cur

@@ -7,7 +7,8 @@ import pytest
 import scipy.signal
 
 from solver.errors import ModelError
-from solver.pivotfilter import _sections, lowpass, sosfiltfilt
+from solver.pivotfilter import _sections, lowpass
+from solver.pivotfilter_kernels import sosfiltfilt
 
 
 @pytest.mark.parametrize(("cutoff_hz", "n"), [(300.0, 10), (300.0, 1011), (2000.0, 4000)])
