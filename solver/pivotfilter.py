@@ -3,7 +3,11 @@
 A 2nd-order Butterworth run forward and backward (scipy.signal.sosfiltfilt: zero phase, so
 the filtered peak is not delayed, and the magnitude response is squared, -6 dB at the
 cut-off). The reaction's samples are not uniform (the FE ball's steps, then the response
-tail), so it is first interpolated onto a uniform grid of the tail's spacing.
+tail), so it is first interpolated onto a uniform grid of the tail's spacing. The
+forward-backward pass is one numba kernel (pivotfilter_kernels) doing scipy's arithmetic
+in scipy's order (its result is scipy's to the bit here): scipy's own call spends ~0.3 ms
+an impact in Python around ~20 us of filtering. This module loads neither numba nor scipy
+when imported (the studies read DEFAULT_CUTOFF_HZ from it without computing anything).
 """
 
 from __future__ import annotations
@@ -35,14 +39,27 @@ def lowpass(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
     check_cutoff(cutoff_hz, sample_s)
     grid = np.arange(t_s[0], t_s[-1] + 0.5 * sample_s, sample_s)
     uniform = np.interp(grid, t_s, signal)
-    import scipy.signal  # here: its import costs ~0.5 s, which most of batrig never needs
+    sos, zi = _sections(float(cutoff_hz), float(sample_s))
+    # scipy.signal.sosfiltfilt's default odd padding: 3 (2 n_sections + 1) samples, less
+    # the sections' zeros and poles at the origin (none for a low-pass Butterworth).
+    edge = 3 * (2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()),
+                                           int((sos[:, 5] == 0).sum())))
+    if uniform.shape[0] <= edge:
+        raise ModelError(f"reaction history of {uniform.shape[0]} samples is too short to "
+                         f"filter: need more than {edge}")
+    from .pivotfilter_kernels import sosfiltfilt  # numba: loaded only where a filter runs
 
-    return grid, scipy.signal.sosfiltfilt(_sections(float(cutoff_hz), float(sample_s)), uniform)
+    return grid, sosfiltfilt(sos, zi, uniform, edge)
 
 
 @lru_cache(maxsize=16)
-def _sections(cutoff_hz: float, sample_s: float) -> np.ndarray:
-    """The filter's second-order sections (designed once per cut-off and sampling)."""
-    import scipy.signal
+def _sections(cutoff_hz: float, sample_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The filter's second-order sections and their step-response initial state
+    (scipy.signal.sosfilt_zi), designed once per cut-off and sampling."""
+    import scipy.signal  # here: its import costs ~0.5 s, which most of batrig never needs
 
-    return scipy.signal.butter(ORDER, cutoff_hz, btype="low", fs=1.0 / sample_s, output="sos")
+    sos = scipy.signal.butter(ORDER, cutoff_hz, btype="low", fs=1.0 / sample_s, output="sos")
+    zi = np.ascontiguousarray(scipy.signal.sosfilt_zi(sos))
+    sos.setflags(write=False)
+    zi.setflags(write=False)
+    return sos, zi
