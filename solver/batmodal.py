@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import scipy.linalg
 
+from .bandeig import lowest_eigenpairs
 from .bat import Bat
 from .beam import BeamModel, assemble, node_positions
 from .grip import Grip
@@ -179,7 +179,7 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
     moi = float(rigid @ m @ rigid)
     n_shell = 0 if shell is None else len(shell.modes)
     count = min(n_modes + n_shell, len(free))
-    vals, vecs = scipy.linalg.eigh(k, m, subset_by_index=(0, count - 1))
+    vals, vecs = _lowest_modes(k, m, count, free, 2 * node, hoop is not None)
     vecs[:, 0] = rigid / np.sqrt(moi)
     omega = np.sqrt(np.clip(vals, 0.0, None))
     omega[0] = 0.0
@@ -196,6 +196,22 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
     return BatModal(bat, location_m, beam, free, vecs, omega, contact, pivot_dof, node, hoop,
                     moi, k_full, m_full, n_elements, shell=shell, contact_weights=weights,
                     n_modes=n_modes, grip=grip)
+
+
+def _lowest_modes(k: np.ndarray, m: np.ndarray, count: int, free: np.ndarray, contact_w: int,
+                  hoop: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The pencil's lowest `count` eigenvalues ((rad/s)^2) and M-normalised vectors, solved
+    on its band: the hoop's DOF (the last) is coupled only to w at the contact, so it is
+    solved next to that DOF (half-bandwidth 4), not at the end (a full band)."""
+    if not hoop:
+        return lowest_eigenpairs(k, m, count)
+    place = np.arange(len(free), dtype=float)
+    place[-1] = np.searchsorted(free, contact_w) + 0.5
+    order = np.argsort(place)
+    vals, banded = lowest_eigenpairs(k[np.ix_(order, order)], m[np.ix_(order, order)], count)
+    vecs = np.empty_like(banded)
+    vecs[order] = banded
+    return vals, vecs
 
 
 def barrel_shell(bat: Bat, location_m: float) -> BarrelShell:

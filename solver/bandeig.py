@@ -1,0 +1,64 @@
+"""The lowest eigenpairs of a symmetric-definite pencil (K, M) that is banded.
+
+The bat's Timoshenko beam couples a node only to its neighbours (half-bandwidth 3 in
+[w0, th0, w1, th1, ...]), so its pencil's lowest modes cost O(n kd^2) each by inverse
+iteration on the band (solver/bandeig_kernels.py) against O(n^3) for the dense solver.
+A pencil whose band is wide, or whose eigenvalues are so close that inverse iteration
+cannot keep their vectors M-orthogonal, goes to scipy's dense solver instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from .bandeig_kernels import half_bandwidth, inverse_iteration, pencil_eigenvalues
+from .errors import ModelError
+
+# Beyond this half-bandwidth (as a fraction of n) the band saves little over dense.
+DENSE_ABOVE = 0.25
+# Inverse iteration leaves each vector's share of another mode at about
+# eps ||K|| / gap; where the vectors' M-inner products exceed this, two eigenvalues are
+# too close for it and the dense solver serves. 1e-9 keeps a modal sum's error 1000x
+# inside issue 14's 1e-6 bound on results; the bats' pencils stay below ~1e-11.
+ORTHOGONALITY = 1e-9
+_START_SEED = 14  # the fixed start of inverse iteration: the same pencil, the same vectors
+
+
+def lower_band(a: np.ndarray, kd: int) -> np.ndarray:
+    """(n, kd + 1) lower band of symmetric a: band[j, d] = a[j + d, j] (0 past the end)."""
+    n = a.shape[0]
+    band = np.zeros((n, kd + 1))
+    for d in range(kd + 1):
+        band[: n - d, d] = np.diagonal(a, -d)
+    return band
+
+
+def lowest_eigenpairs(k: np.ndarray, m: np.ndarray,
+                      count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The `count` lowest eigenvalues (ascending; (rad/s)^2 for N/m and kg) and their
+    M-normalised eigenvectors (n, count) of the symmetric pencil (k, m), m positive definite.
+    """
+    n = k.shape[0]
+    kd = max(half_bandwidth(k), half_bandwidth(m), 1)
+    if kd > DENSE_ABOVE * n:
+        return _dense(k, m, count)
+    kband, mband = lower_band(k, kd), lower_band(m, kd)
+    values = np.empty(n)
+    info = pencil_eigenvalues(kband, mband, values)
+    if info != 0:
+        raise ModelError(f"banded eigenvalues: LAPACK info {info} (is the mass matrix "
+                         "positive definite?)")
+    values = values[:count].copy()
+    start = np.random.default_rng(_START_SEED).uniform(-1.0, 1.0, n)
+    vectors = np.empty((count, n))
+    mvectors = np.empty((count, n))
+    inverse_iteration(kband, mband, values, start, vectors, mvectors)
+    if np.max(np.abs(vectors @ mvectors.T - np.eye(count))) > ORTHOGONALITY:
+        return _dense(k, m, count)
+    return values, vectors.T
+
+
+def _dense(k: np.ndarray, m: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """lowest_eigenpairs by scipy's dense solver."""
+    return scipy.linalg.eigh(k, m, subset_by_index=(0, count - 1))

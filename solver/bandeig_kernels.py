@@ -1,0 +1,211 @@
+"""Numba kernel: the lowest eigenpairs of a symmetric-definite banded pencil (K, M).
+
+Eigenvalues: LAPACK's banded reduction to a standard, then tridiagonal, problem (dpbstf,
+dsbgst, dsbtrd, no vectors, O(n^2 kd)) and dsterf. Vectors: inverse iteration on the
+banded K - lambda M itself, O(n kd^2) each. LAPACK's own banded drivers (dsbgvx)
+accumulate the n x n transforms for the vectors instead, O(n^3), no faster than the dense
+solver at the bat's n ~ 200; and its band LU and solve (dgbtrf, dgbtrs) call a level-2
+BLAS routine per column, ~55 us an eigenvalue at that n, against ~3 us for band_lu and
+band_solve here, which are their steps for one right-hand side, inline.
+
+The LAPACK routines are scipy's (scipy.linalg.cython_lapack), bound to symbol names that
+the compiled code refers to by name, so the kernel can be cached (a ctypes pointer in the
+kernel would be a dynamic global, which numba does not cache).
+"""
+
+from __future__ import annotations
+
+import llvmlite.binding as ll
+import numba
+import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import get_cython_function_address, intrinsic
+
+# Iterations of inverse iteration per eigenvalue. The shift is the eigenvalue to about
+# 1e-15 of the pencil's largest (absolute), so each iteration cuts the other modes' share
+# by |lambda - shift| / gap <~ 1e-8 at the bat's closest low modes; the first iteration
+# takes a random start to ~1e-8, the second to round-off, the third is margin.
+ITERATIONS = 2
+_ARGS = {"dpbstf": 6, "dsbgst": 13, "dsbtrd": 12, "dsterf": 4}
+_VP = types.voidptr
+
+
+def _bind(name: str) -> types.ExternalFunction:
+    """scipy's LAPACK routine `name`, callable from jitted code (all arguments by pointer)."""
+    symbol = f"batrig_{name}"
+    ll.add_symbol(symbol, get_cython_function_address("scipy.linalg.cython_lapack", name))
+    return types.ExternalFunction(symbol, types.void(*([_VP] * _ARGS[name])))
+
+
+dpbstf = _bind("dpbstf")
+dsbgst = _bind("dsbgst")
+dsbtrd = _bind("dsbtrd")
+dsterf = _bind("dsterf")
+
+
+@intrinsic
+def _ptr(typingctx, arr):  # noqa: ANN001, ANN202 - numba's intrinsic protocol
+    """The address of an array's first element, as a void pointer (LAPACK's arguments)."""
+
+    def codegen(context, builder, sig, args):  # noqa: ANN001, ANN202
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        return builder.bitcast(ary.data, cgutils.voidptr_t)
+
+    return _VP(arr), codegen
+
+
+@numba.njit(cache=True, nogil=True)
+def band_matvec(band: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out = A x, A symmetric given by its lower band (band[j, d] = A[j + d, j])."""
+    n, w = band.shape
+    for j in range(n):
+        out[j] = band[j, 0] * x[j]
+    for j in range(n):
+        for d in range(1, min(w, n - j)):
+            out[j + d] += band[j, d] * x[j]
+            out[j] += band[j, d] * x[j + d]
+
+
+@numba.njit(cache=True, nogil=True)
+def pencil_eigenvalues(kband: np.ndarray, mband: np.ndarray, out: np.ndarray) -> int:
+    """All eigenvalues of (K, M), ascending, into out (n,); LAPACK's info (0: success).
+
+    kband, mband: lower bands (n, kd + 1), band[j, d] = A[j + d, j]; left unchanged.
+    """
+    n, w = kband.shape
+    a = kband.copy()  # C order (n, kd + 1) is Fortran's (kd + 1, n) band storage
+    b = mband.copy()
+    ints = np.array([n, w - 1, w, 1, 0], np.int32)  # n, kd, ld, 1, info
+    chars = np.array([ord("L"), ord("N")], np.uint8)
+    uplo, vect = chars[0:], chars[1:]
+    n_, kd, ld, one, info = ints[0:], ints[1:], ints[2:], ints[3:], ints[4:]
+    dpbstf(_ptr(uplo), _ptr(n_), _ptr(kd), _ptr(b), _ptr(ld), _ptr(info))
+    if ints[4] != 0:
+        return ints[4]
+    x = np.empty(1)
+    work = np.empty(2 * n)
+    dsbgst(_ptr(vect), _ptr(uplo), _ptr(n_), _ptr(kd), _ptr(kd), _ptr(a), _ptr(ld), _ptr(b),
+           _ptr(ld), _ptr(x), _ptr(one), _ptr(work), _ptr(info))
+    if ints[4] != 0:
+        return ints[4]
+    e = np.empty(n)
+    dsbtrd(_ptr(vect), _ptr(uplo), _ptr(n_), _ptr(kd), _ptr(a), _ptr(ld), _ptr(out), _ptr(e),
+           _ptr(x), _ptr(one), _ptr(work), _ptr(info))
+    if ints[4] != 0:
+        return ints[4]
+    dsterf(_ptr(n_), _ptr(out), _ptr(e), _ptr(info))
+    return ints[4]
+
+
+@numba.njit(cache=True, nogil=True)
+def inverse_iteration(kband: np.ndarray, mband: np.ndarray, values: np.ndarray,
+                      start: np.ndarray, vectors: np.ndarray, mvectors: np.ndarray) -> None:
+    """vectors[i] (n,): the M-normalised eigenvector of (K, M) at eigenvalue values[i];
+    mvectors[i] = M vectors[i].
+
+    Inverse iteration from `start` (n,) with the shift values[i]; the sign makes the
+    largest component positive.
+    """
+    n, w = kband.shape
+    kd = w - 1
+    ld = 3 * kd + 1  # LU's band: kl rows of fill above ku + 1 + kl
+    g = np.empty((n, ld))  # C order (n, ld) is Fortran's (ld, n)
+    ipiv = np.empty(n, np.int32)
+    x = np.empty(n)
+    y = np.empty(n)
+    my = np.empty(n)
+    mstart = np.empty(n)
+    band_matvec(mband, start, mstart)
+    for i in range(values.shape[0]):
+        shift = values[i]
+        g[:, :] = 0.0
+        scale = 0.0
+        for j in range(n):
+            for d in range(min(w, n - j)):
+                v = kband[j, d] - shift * mband[j, d]
+                g[j, 2 * kd + d] = v  # A[j + d, j], below the diagonal
+                g[j + d, 2 * kd - d] = v  # A[j, j + d], its mirror above
+                scale = max(scale, abs(v))
+        band_lu(g, kd, ipiv, 2.2e-16 * max(scale, 1e-300))
+        y[:] = mstart
+        for it in range(ITERATIONS):
+            band_solve(g, ipiv, kd, y)  # y = (K - shift M)^-1 M x
+            band_matvec(mband, y, my)
+            norm = np.sqrt(np.dot(y, my))
+            x[:] = y / norm
+            if it < ITERATIONS - 1:
+                y[:] = my / norm  # M x, the next right-hand side
+        big = 0
+        for j in range(n):
+            if abs(x[j]) > abs(x[big]):
+                big = j
+        sign = 1.0 if x[big] > 0.0 else -1.0
+        vectors[i, :] = sign * x
+        mvectors[i, :] = (sign / norm) * my
+
+
+@numba.njit(cache=True, nogil=True)
+def band_solve(g: np.ndarray, ipiv: np.ndarray, kd: int, b: np.ndarray) -> None:
+    """Overwrite b (n,) with A^-1 b, A = P L U as band_lu left it in g (kl = ku = kd)."""
+    n = b.shape[0]
+    diag = 2 * kd  # U's diagonal in g's rows; L's multipliers below it, U's rows above
+    for j in range(n - 1):
+        p = ipiv[j]
+        if p != j:
+            b[p], b[j] = b[j], b[p]
+        for i in range(1, min(kd, n - 1 - j) + 1):
+            b[j + i] -= g[j, diag + i] * b[j]
+    for j in range(n - 1, -1, -1):
+        b[j] /= g[j, diag]
+        for i in range(1, min(diag, j) + 1):
+            b[j - i] -= g[j, diag - i] * b[j]
+
+
+@numba.njit(cache=True, nogil=True)
+def half_bandwidth(a: np.ndarray) -> int:
+    """The largest |i - j| over the nonzero entries of the square matrix a."""
+    n = a.shape[0]
+    kd = 0
+    for i in range(n):
+        for j in range(n):
+            if a[i, j] != 0.0:
+                kd = max(kd, abs(i - j))
+    return kd
+
+
+@numba.njit(cache=True, nogil=True)
+def band_lu(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float) -> None:
+    """Factor A = P L U in place, partial pivoting, kl = ku = kd; dgbtf2's steps.
+
+    g (n, 3 kd + 1) holds A as LAPACK's general band (g[c, 2 kd + r - c] = A[r, c]) with
+    its top kd rows (the fill) zero; ipiv (n,) gets the pivot rows (0-based). The shift is
+    an eigenvalue, so U may be singular to working precision: a pivot that is exactly
+    zero becomes `tiny` (the shift's rounding), which the solve then amplifies along the
+    eigenvector, as inverse iteration means it to.
+    """
+    n = g.shape[0]
+    diag = 2 * kd
+    ju = 0  # the last column that row swaps and updates have reached
+    for j in range(n):
+        km = min(kd, n - 1 - j)
+        jp = 0
+        for r in range(1, km + 1):
+            if abs(g[j, diag + r]) > abs(g[j, diag + jp]):
+                jp = r
+        ipiv[j] = j + jp
+        if g[j, diag + jp] == 0.0:
+            g[j, diag + jp] = tiny
+        ju = max(ju, min(j + kd + jp, n - 1))
+        if jp != 0:
+            for c in range(j, ju + 1):  # swap rows j and j + jp over columns j..ju
+                a, b = diag + j - c, diag + j + jp - c
+                g[c, a], g[c, b] = g[c, b], g[c, a]
+        inv = 1.0 / g[j, diag]
+        for r in range(1, km + 1):
+            g[j, diag + r] *= inv
+        for c in range(j + 1, ju + 1):
+            u = g[c, diag + j - c]
+            if u != 0.0:
+                for r in range(1, km + 1):
+                    g[c, diag + j + r - c] -= g[j, diag + r] * u
