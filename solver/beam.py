@@ -117,13 +117,13 @@ def assemble(bat: Bat, x_nodes: np.ndarray) -> BeamModel:
     k_el = element_stiffnesses(lengths, ei, kga)
     m_el = element_masses(lengths, rho_a, rho_i, phi)
     # Element e's block starts at DOF 2e; a global entry gets at most two elements' terms,
-    # and a + b == b + a, so adding the even elements first is the element loop's sum.
+    # and a + b == b + a, so adding the even elements' blocks, then the odd ones' (neither
+    # set overlapping itself), is the element loop's sum.
     for first in (0, 1):
-        e = np.arange(first, ne, 2)
-        for i in range(4):
-            for j in range(4):
-                k_glob[2 * e + i, 2 * e + j] += k_el[first::2, i, j]
-                m_glob[2 * e + i, 2 * e + j] += m_el[first::2, i, j]
+        rows = 2 * np.arange(first, ne, 2)[:, None, None] + np.arange(4)[None, :, None]
+        cols = rows.transpose(0, 2, 1)
+        k_glob[rows, cols] += k_el[first::2]
+        m_glob[rows, cols] += m_el[first::2]
     for p in bat.point_masses:
         i = int(np.argmin(np.abs(x_nodes - p.x_m)))
         m_glob[2 * i, 2 * i] += p.mass_kg

@@ -6,6 +6,7 @@ All arrays are indexed like the positions x (m from the knob); SI units.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -136,9 +137,18 @@ def section(bat: Bat, x: np.ndarray, discrete: bool = False) -> Section:
     return Section(x, a_sum, i_sum, ra, ri, ei, kga, 0.5 * bat.diameter(x))
 
 
+@lru_cache(maxsize=8)
+def _legendre(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [-1, 1], read-only (leggauss solves for them)."""
+    xi, wi = np.polynomial.legendre.leggauss(order)
+    xi.setflags(write=False)
+    wi.setflags(write=False)
+    return xi, wi
+
+
 def gauss_points(edges: np.ndarray, order: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre points and weights (m) on every interval between sorted edges."""
-    xi, wi = np.polynomial.legendre.leggauss(order)
+    xi, wi = _legendre(order)
     a, b = edges[:-1], edges[1:]
     half = 0.5 * (b - a)
     mid = 0.5 * (a + b)
