@@ -18,10 +18,10 @@ from .errors import ModelError
 # Beyond this half-bandwidth (as a fraction of n) the band saves little over dense.
 DENSE_ABOVE = 0.25
 # Inverse iteration leaves each vector's share of another mode at about
-# eps ||K|| / gap; where the vectors' M-inner products exceed this, two eigenvalues are
-# too close for it and the dense solver serves. 1e-9 keeps a modal sum's error 1000x
-# inside issue 14's 1e-6 bound on results; the bats' pencils stay below ~1e-11.
-ORTHOGONALITY = 1e-9
+# eps lambda_max / gap; where the vectors' M-inner products exceed this, two eigenvalues
+# are too close for it and the dense solver serves. 1e-10 keeps a modal sum's error 1e4
+# inside issue 14's 1e-6 bound on results, and 10x above the bats' own (3-9e-12).
+ORTHOGONALITY = 1e-10
 _START_SEED = 14  # the fixed start of inverse iteration: the same pencil, the same vectors
 
 

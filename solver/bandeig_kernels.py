@@ -23,9 +23,9 @@ from numba.core import cgutils
 from numba.extending import get_cython_function_address, intrinsic
 
 # Iterations of inverse iteration per eigenvalue. The shift is the eigenvalue to about
-# 1e-15 of the pencil's largest (absolute), so each iteration cuts the other modes' share
-# by |lambda - shift| / gap <~ 1e-8 at the bat's closest low modes; the first iteration
-# takes a random start to ~1e-8, the second to round-off, the third is margin.
+# eps lambda_max (absolute), so each iteration cuts the other modes' share by about
+# eps lambda_max / gap: from a random start, one leaves the bats' vectors M-orthogonal to
+# 2-5e-10, two to 3-9e-12 (measured on ash, aluminum, reinforced), at rounding.
 ITERATIONS = 2
 _ARGS = {"dpbstf": 6, "dsbgst": 13, "dsbtrd": 12, "dsterf": 4}
 _VP = types.voidptr

@@ -1,0 +1,137 @@
+"""The banded eigen-solver (solver/bandeig.py) against scipy's dense one, on the bats' pencils.
+
+A backward-stable solver of a symmetric-definite pencil finds each eigenvalue to within
+c eps lambda_max (absolute: the pencil's rounding is relative to its largest entries), and
+a vector to within c eps lambda_max / gap of its neighbours' eigenvalues, with c of order
+n. Both scipy's eigh and the band solver are such solvers, so they are held to each other
+at those bounds with c = 64 (n ~ 200: the bound's usual sqrt(n) to n); the measured
+differences are 0.1-0.3 eps lambda_max in the values and ~1e-12 of the largest component
+in the vectors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from solver import bandeig
+from solver.bandeig import ORTHOGONALITY, lower_band, lowest_eigenpairs
+from solver.bandeig_kernels import half_bandwidth
+from solver.bat import load_bat
+from solver.batmodal import _bat_modal, bat_modal
+from solver.grip import rubber_grips
+
+EPS = np.finfo(float).eps
+C = 64.0  # the bound's constant, n ~ 200 (see the module docstring)
+
+
+def _cases() -> dict[str, tuple]:
+    """(bat, grip) of each kind of pencil: solid, shell barrel, ring hoop, gripped pivot."""
+    return {
+        "ash": (load_bat("ash"), None),
+        "aluminum-shell": (load_bat("aluminum"), None),
+        "aluminum-ring": (replace(load_bat("aluminum"), barrel_model="ring"), None),
+        "ash-gripped": (load_bat("ash"), rubber_grips()),
+    }
+
+
+def _pencil(modal) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+    free = modal.free
+    return modal.K_full[np.ix_(free, free)], modal.M_full[np.ix_(free, free)]
+
+
+def _check_against_dense(k: np.ndarray, m: np.ndarray, vals: np.ndarray,
+                         vecs: np.ndarray, skip_rigid: bool) -> None:
+    """vals, vecs agree with scipy's eigh at the backward-error bounds; vecs M-orthonormal."""
+    count = len(vals)
+    ref_vals, ref_vecs = scipy.linalg.eigh(k, m, subset_by_index=(0, count - 1))
+    lam_max = scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=(len(k) - 1,) * 2)[0]
+    assert np.max(np.abs(vals - ref_vals)) <= C * EPS * lam_max
+    gram = vecs.T @ m @ vecs
+    assert np.max(np.abs(gram - np.eye(count))) <= ORTHOGONALITY
+    first = 1 if skip_rigid else 0  # the rigid mode's vector is replaced by the exact one
+    for i in range(first, count):
+        gap = np.min(np.abs(np.delete(ref_vals, i) - ref_vals[i]))
+        sign = np.sign(ref_vecs[:, i] @ m @ vecs[:, i])  # each solver picks its own sign
+        scale = np.max(np.abs(ref_vecs[:, i]))
+        err = np.max(np.abs(sign * vecs[:, i] - ref_vecs[:, i])) / scale
+        if gap > 0.0:  # a repeated eigenvalue's vectors are any basis of its space
+            assert err <= C * EPS * lam_max / gap, (i, err)
+
+
+@pytest.mark.parametrize("name", list(_cases()))
+def test_bat_modes_match_the_dense_solver(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """bat_modal's frequencies and shapes, solved on the band (no dense fallback), are
+    eigh's on the same pencil."""
+    bat, grip = _cases()[name]
+
+    def no_dense(*args: object) -> None:
+        raise AssertionError("the bat's pencil went to the dense solver")
+
+    monkeypatch.setattr(bandeig, "_dense", no_dense)
+    modal = _bat_modal.__wrapped__(bat, 0.7, 60, 96, grip)  # built afresh, not cached
+    k, m = _pencil(modal)
+    vals = modal.omega**2
+    if grip is None:
+        vals = vals.copy()
+        # The pinned pencil's lowest eigenvalue is the rigid rotation, 0 to rounding; the
+        # model states it as exactly 0.
+        vals[0] = scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=(0, 0))[0]
+    _check_against_dense(k, m, vals, modal.shapes, skip_rigid=grip is None)
+
+
+def test_the_ring_hoop_couples_only_to_the_contact() -> None:
+    """The beam's band is 3 (2-node elements, 2 DOFs a node); the hoop's DOF (the last)
+    couples to w at the contact alone, so solved beside it the band widens by one only."""
+    modal = bat_modal(replace(load_bat("aluminum"), barrel_model="ring"), 0.7)
+    k, m = _pencil(modal)
+    assert half_bandwidth(modal.beam.K) == half_bandwidth(modal.beam.M) == 3
+    w_contact = int(np.searchsorted(modal.free, 2 * modal.impact_node))
+    for a in (k, m):
+        assert set(np.flatnonzero(a[-1])) == {w_contact, len(k) - 1}
+
+
+def test_repeated_eigenvalues_go_to_the_dense_solver(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two uncoupled DOFs of the same frequency: inverse iteration would give one vector
+    twice; the result must still be the pencil's M-orthonormal eigenpairs."""
+    modal = bat_modal(load_bat("ash"), 0.7)
+    kb, mb = _pencil(modal)
+    n = len(kb)
+    k = np.zeros((n + 2, n + 2))
+    m = np.zeros((n + 2, n + 2))
+    k[:n, :n], m[:n, :n] = kb, mb
+    lam = 0.5 * (modal.omega[5] ** 2 + modal.omega[6] ** 2)  # inside the wanted range
+    for j in (n, n + 1):
+        m[j, j] = 0.01  # kg, a shell mode's order
+        k[j, j] = 0.01 * lam
+    calls = []
+    dense = bandeig._dense
+    monkeypatch.setattr(bandeig, "_dense", lambda *a: calls.append(1) or dense(*a))
+    vals, vecs = lowest_eigenpairs(k, m, 20)
+    assert calls == [1]
+    _check_against_dense(k, m, vals, vecs, skip_rigid=False)
+    lam_max = scipy.linalg.eigh(k, m, eigvals_only=True, subset_by_index=(n + 1, n + 1))[0]
+    assert np.sum(np.abs(vals - lam) <= C * EPS * lam_max) == 2
+
+
+def test_a_wide_band_is_solved_dense() -> None:
+    """A full pencil (no band) still gets its lowest eigenpairs."""
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((12, 12))
+    k = a @ a.T
+    m = np.eye(12) + 0.1 * np.ones((12, 12))
+    vals, vecs = lowest_eigenpairs(k, m, 4)
+    _check_against_dense(k, m, vals, vecs, skip_rigid=False)
+
+
+def test_lower_band_packs_the_diagonals() -> None:
+    """band[j, d] = a[j + d, j]; zero past the matrix's end."""
+    a = np.arange(16.0).reshape(4, 4)
+    a = a + a.T
+    band = lower_band(a, 1)
+    assert band[:, 0].tolist() == np.diag(a).tolist()
+    assert band[:3, 1].tolist() == np.diag(a, -1).tolist()
+    assert band[3, 1] == 0.0
