@@ -36,10 +36,10 @@ def lower_band(a: np.ndarray, kd: int) -> np.ndarray:
 
 def lowest_eigenpairs(k: np.ndarray, m: np.ndarray,
                       count: int) -> tuple[np.ndarray, np.ndarray]:
-    """The `count` lowest eigenvalues (ascending; (rad/s)^2 for N/m and kg) and their
-    M-normalised eigenvectors (n, count) of the symmetric pencil (k, m), m positive definite.
-    """
+    """Lowest `count` eigenvalues ((rad/s)^2) and M-normalised vectors (n, count) of (k, m)."""
     n = k.shape[0]
+    if not 1 <= count <= n:
+        raise ModelError(f"eigenpairs: count = {count} is not allowed: use 1 to {n}")
     kd = max(half_bandwidth(k), half_bandwidth(m), 1)
     if kd > DENSE_ABOVE * n:
         return _dense(k, m, count)

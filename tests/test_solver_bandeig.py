@@ -22,6 +22,7 @@ from solver.bandeig import ORTHOGONALITY, lower_band, lowest_eigenpairs
 from solver.bandeig_kernels import half_bandwidth
 from solver.bat import load_bat
 from solver.batmodal import _bat_modal, bat_modal
+from solver.errors import ModelError
 from solver.grip import rubber_grips
 
 EPS = np.finfo(float).eps
@@ -85,7 +86,8 @@ def test_bat_modes_match_the_dense_solver(name: str, monkeypatch: pytest.MonkeyP
 
 def test_the_ring_hoop_couples_only_to_the_contact() -> None:
     """The beam's band is 3 (2-node elements, 2 DOFs a node); the hoop's DOF (the last)
-    couples to w at the contact alone, so solved beside it the band widens by one only."""
+    couples to w at the contact alone, which is why bat_modal solves it beside that DOF
+    (test_bat_modes_match_the_dense_solver holds the ring bat to the band path)."""
     modal = bat_modal(replace(load_bat("aluminum"), barrel_model="ring"), 0.7)
     k, m = _pencil(modal)
     assert half_bandwidth(modal.beam.K) == half_bandwidth(modal.beam.M) == 3
@@ -135,3 +137,10 @@ def test_lower_band_packs_the_diagonals() -> None:
     assert band[:, 0].tolist() == np.diag(a).tolist()
     assert band[:3, 1].tolist() == np.diag(a, -1).tolist()
     assert band[3, 1] == 0.0
+
+
+@pytest.mark.parametrize("count", [0, 5])
+def test_a_count_outside_the_pencil_is_refused(count: int) -> None:
+    """count must be 1..n: one clear error naming the value, not a short result."""
+    with pytest.raises(ModelError, match=f"count = {count} is not allowed"):
+        lowest_eigenpairs(np.eye(4), np.eye(4), count)
