@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from .bandeig_kernels import half_bandwidth, inverse_iteration, pencil_eigenvalues
+from .bandeig_kernels import banded_eigenpairs, half_bandwidth
 from .errors import ModelError
 
 # Beyond this half-bandwidth (as a fraction of n) the band saves little over dense.
@@ -45,15 +45,14 @@ def lowest_eigenpairs(k: np.ndarray, m: np.ndarray,
         return _dense(k, m, count)
     kband, mband = lower_band(k, kd), lower_band(m, kd)
     values = np.empty(n)
-    info = pencil_eigenvalues(kband, mband, values)
+    start = np.random.default_rng(_START_SEED).uniform(-1.0, 1.0, n)
+    vectors = np.empty((count, n))
+    mvectors = np.empty((count, n))
+    info = banded_eigenpairs(kband, mband, start, values, vectors, mvectors)
     if info != 0:
         raise ModelError(f"banded eigenvalues: LAPACK info {info} (is the mass matrix "
                          "positive definite?)")
     values = values[:count].copy()
-    start = np.random.default_rng(_START_SEED).uniform(-1.0, 1.0, n)
-    vectors = np.empty((count, n))
-    mvectors = np.empty((count, n))
-    inverse_iteration(kband, mband, values, start, vectors, mvectors)
     if np.max(np.abs(vectors @ mvectors.T - np.eye(count))) > ORTHOGONALITY:
         return _dense(k, m, count)
     return values, vectors.T

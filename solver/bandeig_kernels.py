@@ -74,10 +74,19 @@ def pencil_eigenvalues(kband: np.ndarray, mband: np.ndarray, out: np.ndarray) ->
     kband, mband: lower bands (n, kd + 1), band[j, d] = A[j + d, j]; left unchanged.
     """
     n, w = kband.shape
-    a = kband.copy()  # C order (n, kd + 1) is Fortran's (kd + 1, n) band storage
-    b = mband.copy()
-    ints = np.array([n, w - 1, w, 1, 0], np.int32)  # n, kd, ld, 1, info
-    chars = np.array([ord("L"), ord("N")], np.uint8)
+    # C order (n, kd + 1) is Fortran's (kd + 1, n) band storage. Plain loops and np.empty
+    # only: each numpy routine used here adds functions that every process loading the
+    # cached kernel must link (list-built arrays, copies and BLAS calls cost ~10 ms there).
+    a = np.empty((n, w))
+    b = np.empty((n, w))
+    for j in range(n):
+        for d in range(w):
+            a[j, d] = kband[j, d]
+            b[j, d] = mband[j, d]
+    ints = np.empty(5, np.int32)  # n, kd, ld, 1, info
+    ints[0], ints[1], ints[2], ints[3], ints[4] = n, w - 1, w, 1, 0
+    chars = np.empty(2, np.uint8)
+    chars[0], chars[1] = 76, 78  # "L", "N"
     uplo, vect = chars[0:], chars[1:]
     n_, kd, ld, one, info = ints[0:], ints[1:], ints[2:], ints[3:], ints[4:]
     dpbstf(_ptr(uplo), _ptr(n_), _ptr(kd), _ptr(b), _ptr(ld), _ptr(info))
@@ -119,8 +128,10 @@ def inverse_iteration(kband: np.ndarray, mband: np.ndarray, values: np.ndarray,
     band_matvec(mband, start, mstart)
     for i in range(values.shape[0]):
         shift = values[i]
-        g[:, :] = 0.0
         scale = 0.0
+        for j in range(n):
+            for c in range(ld):
+                g[j, c] = 0.0
         for j in range(n):
             for d in range(min(w, n - j)):
                 v = kband[j, d] - shift * mband[j, d]
@@ -128,21 +139,28 @@ def inverse_iteration(kband: np.ndarray, mband: np.ndarray, values: np.ndarray,
                 g[j + d, 2 * kd - d] = v  # A[j, j + d], its mirror above
                 scale = max(scale, abs(v))
         band_lu(g, kd, ipiv, 2.2e-16 * max(scale, 1e-300))
-        y[:] = mstart
+        for j in range(n):
+            y[j] = mstart[j]
+        norm = 1.0
         for it in range(ITERATIONS):
             band_solve(g, ipiv, kd, y)  # y = (K - shift M)^-1 M x
             band_matvec(mband, y, my)
-            norm = np.sqrt(np.dot(y, my))
-            x[:] = y / norm
-            if it < ITERATIONS - 1:
-                y[:] = my / norm  # M x, the next right-hand side
+            norm = 0.0
+            for j in range(n):
+                norm += y[j] * my[j]
+            norm = np.sqrt(norm)
+            for j in range(n):
+                x[j] = y[j] / norm
+                if it < ITERATIONS - 1:
+                    y[j] = my[j] / norm  # M x, the next right-hand side
         big = 0
         for j in range(n):
             if abs(x[j]) > abs(x[big]):
                 big = j
         sign = 1.0 if x[big] > 0.0 else -1.0
-        vectors[i, :] = sign * x
-        mvectors[i, :] = (sign / norm) * my
+        for j in range(n):
+            vectors[i, j] = sign * x[j]
+            mvectors[i, j] = (sign / norm) * my[j]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -209,3 +227,18 @@ def band_lu(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float) -> None:
             if u != 0.0:
                 for r in range(1, km + 1):
                     g[c, diag + j + r - c] -= g[j, diag + r] * u
+
+
+@numba.njit(cache=True, nogil=True)
+def banded_eigenpairs(kband: np.ndarray, mband: np.ndarray, start: np.ndarray,
+                      values: np.ndarray, vectors: np.ndarray, mvectors: np.ndarray) -> int:
+    """values (n,): all eigenvalues of (K, M), ascending; vectors, mvectors (count, n): the
+    lowest count's M-normalised eigenvectors and M times them. Returns LAPACK's info.
+
+    One entry point for both steps: a process loads each cached kernel it calls, ~3 ms
+    apiece, and this is the only one the Python side needs.
+    """
+    info = pencil_eigenvalues(kband, mband, values)
+    if info == 0:
+        inverse_iteration(kband, mband, values[: vectors.shape[0]], start, vectors, mvectors)
+    return info
