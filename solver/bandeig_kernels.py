@@ -4,9 +4,9 @@ Eigenvalues: LAPACK's banded reduction to a standard, then tridiagonal, problem 
 dsbgst, dsbtrd, no vectors, O(n^2 kd)) and dsterf. Vectors: inverse iteration on the
 banded K - lambda M itself, O(n kd^2) each. LAPACK's own banded drivers (dsbgvx)
 accumulate the n x n transforms for the vectors instead, O(n^3), no faster than the dense
-solver at the bat's n ~ 200; and its band LU and solve (dgbtrf, dgbtrs) call a level-2
-BLAS routine per column, ~55 us an eigenvalue at that n, against ~3 us for band_lu and
-band_solve here, which are their steps for one right-hand side, inline.
+solver at the bat's n ~ 200; and its band LU and solve (dgbtrf, dgbtrs) call a BLAS
+routine per column, ~80 us an eigenvalue (one LU, two solves) at that n against ~18 us
+for band_lu and band_solve here, which are their steps for one right-hand side, inline.
 
 The LAPACK routines are scipy's (scipy.linalg.cython_lapack), bound to symbol names that
 the compiled code refers to by name, so the kernel can be cached (a ctypes pointer in the
