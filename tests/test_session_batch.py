@@ -14,6 +14,7 @@ import pytest
 
 import machine.rig.lockstep_bus  # noqa: F401 - registers the interface
 from machine.config.machine import load_machine
+from machine.log import writer as writer_mod
 from machine.log.writer import SessionLog
 from machine.session import recorder as recorder_mod
 from machine.session.calibrate import calibrate, plc_config
@@ -116,7 +117,7 @@ class BatchLog(SessionLog):
                                           data=bytes(row[:n])), sender)
 
 
-def _logged_session(log_dir: Path) -> bytes:
+def _logged_session(log_dir: Path, batched: bool = True) -> bytes:
     machine = load_machine()
     cfg = plc_config(calibrate(machine, BAT), machine, BAT)
     meta = {"bat": "ash", "ball": "traditional", "machine": "default", "seed": "0"}
@@ -124,6 +125,8 @@ def _logged_session(log_dir: Path) -> bytes:
     with rec, Session(machine, BAT, BALL, cfg, seed=0, on_frame=rec.can_frame) as s:
         rec.attach_session(s)
         assert s.on_frames == rec.can_frames
+        if not batched:
+            s.on_frames = None  # every frame through rec.can_frame, one call each
         rec.shot(s, s.shot(1, ShotPlan(700.0, 22.0, 27.0)))
         s.run_until(lambda: False, 300_000_000)  # frames after the shot: logged at close
     return rec.path.read_bytes()
@@ -131,13 +134,14 @@ def _logged_session(log_dir: Path) -> bytes:
 
 def test_runs_through_can_batch_write_the_file_frame_by_frame_calls_write(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    plain = _logged_session(tmp_path / "plain")
+    plain = _logged_session(tmp_path / "plain", batched=False)
     BatchLog.calls.clear()
     monkeypatch.setattr(recorder_mod, "SessionLog", BatchLog)
-    # the session's runs are shorter than BATCH_MIN (they go frame by frame, the faster way
-    # for them); the batch path is held to the same file with every run of 2+ through it
-    monkeypatch.setattr(recorder_mod, "BATCH_MIN", 2)
     batched = _logged_session(tmp_path / "batched")
-    # runs end at each joint state (every 5th angle frame, ~14 frames): most are batches
-    assert len(BatchLog.calls) > 100 and sum(BatchLog.calls) > 10_000
+    # The recorder keeps a session's frames and hands them over where the log would drain
+    # them (every PENDING_FRAMES, and at the shot's flush), the joint states and PLC events
+    # written as they come: a few large batches carry every frame, and the file is the one
+    # can_frame a frame writes
+    assert BatchLog.calls and max(BatchLog.calls) == writer_mod.PENDING_FRAMES
+    assert sum(BatchLog.calls) > 10_000
     assert batched == plain

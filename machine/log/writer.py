@@ -238,6 +238,12 @@ class SessionLog:
         return self._closed
 
     @property
+    def room(self) -> int:
+        """Frames this log takes (can_frame, can_batch) before it drains the ones it holds:
+        until then no frame is in the file, and records written meanwhile go before them."""
+        return self._room
+
+    @property
     def decode_errors(self) -> int:
         """CAN frames logged raw only: their payload did not decode with the DBC."""
         return self._codec.decode_errors

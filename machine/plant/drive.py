@@ -27,7 +27,13 @@ SPOOL = {"extend": 1.0, "centre": 0.0, "retract": -1.0}
 def zero_torque(n: int) -> np.ndarray:
     """n zeros, shared: the external torque when there is none (the kernel only reads it;
     a read-only flag would make numba compile it a second time)."""
-    return np.zeros(n)
+    z = _ZEROS.get(n)
+    if z is None:
+        z = _ZEROS[n] = np.zeros(n)
+    return z
+
+
+_ZEROS: dict[int, np.ndarray] = {}  # zero_torque's, by length (one or two a session asks for)
 
 
 @dataclass(frozen=True)

@@ -162,10 +162,13 @@ class Plant:
         times = self.t_ns + step_offsets(n, dt_ns)  # the same times: the chunks share them
         rows, wrows = np.empty((n, dk.N_TRACE)), np.empty((n, pk.N_TRACE))
         onto, contact = d.stop_scratch(n), d._contact
-        d.spool, n_far, n_home, contact["far"], contact["home"] = advance_quiet(
+        w1, w2 = w.w_set
+        d.spool, n_far, n_home, far, home = advance_quiet(
             d.y, d.p, d._dt_s, d.spool, d.target, d._rate, zero_torque(n), d.p_set, rows,
             self._stroke_m, contact["far"], contact["home"], onto,
-            w.y, w.p, w.w_set[0], w.w_set[1], w.enable, wrows)
+            w.y, w.p, w1, w2, w.enable, wrows)
+        if far is not contact["far"] or home is not contact["home"]:
+            contact["far"], contact["home"] = far, home
         d.t_ns += n * dt_ns
         w.t_ns += n * dt_ns
         drive = DriveChunk(times, rows)

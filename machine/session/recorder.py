@@ -38,8 +38,8 @@ NAME_ATTEMPTS = 100  # log names tried when others take them first (sessions in 
 JOINT_EVERY = 5  # one JointStates per 5 angle frames (250 Hz): plenty to plot a swing
 DLC_MAX = 8  # a classic CAN frame's payload: what SessionLog.can_batch's rows hold
 # Runs shorter than this go frame by frame: building a batch's arrays costs more than it
-# saves for the ~4 frames of a 1 ms step (a session ran at CPU real-time factor 4.1-5.2
-# frame by frame against 3.8-4.3 with 14-frame batches, 2026-12-17).
+# saves for a few frames. A session's frames reach the log in runs of the log's room
+# (SessionLog.room, up to PENDING_FRAMES), or the shorter rest before a shot's flush.
 BATCH_MIN = 64
 
 
@@ -79,37 +79,40 @@ class SessionRecorder:
 
     def can_frames(self, frames: list[tuple[int, can.Message, str]]) -> None:
         """Log frames (t_ns, frame, sender) in order, as can_frame each would (and what
-        follows from them), in runs. Written at once: a frame kept longer would outlive the
-        garbage collector's youngest generation, to be scanned again and again."""
-        self._queued += frames
-        self._write_queued()
+        follows from them): the joint states at once, the frames kept and handed to the log
+        in one can_batch when the log would write them out (its `room`), or before the log
+        flushes. The log writes frames only when it drains them, after the records that
+        came before: a frame handed over late lands where one handed over at once does."""
+        queued = self._queued
+        angle_id, angle_len = self._angle_id, self._angle_msg.length
+        torque_id, torque_len = self._torque_id, self._torque_msg.length
+        room = self._room()
+        for item in frames:
+            t_ns, msg, _ = item
+            queued.append(item)
+            if len(queued) >= room:  # the log drains at this frame: hand it over first
+                self._write_queued()
+                queued, room = self._queued, self._room()
+            fid = msg.arbitration_id
+            if fid == torque_id:
+                if len(msg.data) >= torque_len:
+                    self._torque_data = msg.data
+            elif fid == angle_id and len(msg.data) >= angle_len:
+                self._angle_frames += 1
+                if self._angle_frames % JOINT_EVERY == 0:
+                    self._joint(t_ns, msg.data)
+
+    def _room(self) -> int:
+        """Frames the log takes before it drains (writes out) the frames it holds."""
+        return max(1, getattr(self.log, "room", 1))
 
     def _write_queued(self) -> None:
-        """Log the frames kept by can_frames: runs of frames in one call where the log has
-        `can_batch`, each joint state after the angle frame it follows from."""
+        """Hand the frames kept by can_frames to the log (their joint states are out)."""
         queued = self._queued
         if not queued:
             return
-        batch = getattr(self.log, "can_batch", None)
-        angle_id, angle_len = self._angle_id, self._angle_msg.length
-        torque_id, torque_len = self._torque_id, self._torque_msg.length
-        start = 0
-        try:
-            for j, (t_ns, msg, _) in enumerate(queued):
-                fid = msg.arbitration_id
-                if fid == torque_id:
-                    if len(msg.data) >= torque_len:
-                        self._torque_data = msg.data
-                elif fid == angle_id and len(msg.data) >= angle_len:
-                    self._angle_frames += 1
-                    if self._angle_frames % JOINT_EVERY == 0:
-                        run, start = queued[start:j + 1], j + 1  # moved on before it is written
-                        self._write_run(run, batch)
-                        self._joint(t_ns, msg.data)
-            run, start = queued[start:], len(queued)
-            self._write_run(run, batch)
-        finally:
-            del queued[:start]
+        self._queued = []
+        self._write_run(queued, getattr(self.log, "can_batch", None))
 
     def _write_run(self, run: list[tuple[int, can.Message, str]], batch: Any) -> None:
         """Frames to the log: one can_batch call, or can_frame each (no can_batch, or a frame
@@ -129,8 +132,7 @@ class SessionRecorder:
 
     def can_frame(self, t_ns: int, msg: can.Message, sender: str) -> None:
         """Log one frame (and what follows from it)."""
-        if self._queued:
-            self._write_queued()
+        self._write_queued()
         self.log.can_frame(t_ns, msg, sender)
         # A payload shorter than its frame is logged raw only (it does not decode).
         if msg.arbitration_id == self._torque_id:
@@ -157,7 +159,7 @@ class SessionRecorder:
         s = self._session
         if self.log.closed:
             return  # the recorder was closed before its session
-        self._write_queued()  # an interrupted batch's rest, before these records
+        # The frames kept stay kept: the log writes these records before any frame it holds
         # Each counter moves on before its record is written: an interrupted call leaves
         # nothing to write twice.
         while self._notes < len(s.faults.notes):
