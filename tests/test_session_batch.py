@@ -18,14 +18,15 @@ from machine.log import writer as writer_mod
 from machine.log.writer import SessionLog
 from machine.session import recorder as recorder_mod
 from machine.session.calibrate import calibrate, plc_config
-from machine.session.recorder import open_session_log
+from machine.session.recorder import SessionRecorder, open_session_log
 from machine.session.session import Session, ShotPlan
+from plc.packing import layout
 from plc.runtime import ScanRuntime
 from plc.sequence import ShotSequence
 from solver.ball import load_ball
 from solver.bat import load_bat
 
-from .log_helpers import START_NS
+from .log_helpers import ATTACHMENTS, METADATA, START_NS
 from .test_rig_lockstep_bus import FILTERS, _frames
 
 BAT = load_bat("ash")
@@ -145,3 +146,39 @@ def test_runs_through_can_batch_write_the_file_frame_by_frame_calls_write(
     assert BatchLog.calls and max(BatchLog.calls) == writer_mod.PENDING_FRAMES
     assert sum(BatchLog.calls) > 10_000
     assert batched == plain
+
+
+def _recorded(path: Path, batches: list[list[tuple[int, can.Message, str]]] | None,
+              frames: list[tuple[int, can.Message, str]]) -> bytes:
+    """A recorder's log of these frames: can_frame each (batches None), or can_frames of
+    each batch."""
+    rec = SessionRecorder(path, METADATA, ATTACHMENTS, start_ns=START_NS)
+    with rec:
+        if batches is None:
+            for t_ns, msg, sender in frames:
+                rec.can_frame(t_ns, msg, sender)
+        else:
+            for batch in batches:
+                rec.can_frames(batch)
+    return path.read_bytes()
+
+
+def test_joint_states_land_where_frame_by_frame_puts_them(tmp_path: Path) -> None:
+    # every frame an angle frame: a joint state every JOINT_EVERY of them, so one comes
+    # from the frame at which the log drains (PENDING_FRAMES * 5 is a multiple of both):
+    # it goes after that drain, as can_frame puts it, not before
+    n = writer_mod.PENDING_FRAMES * recorder_mod.JOINT_EVERY + 7
+    angle = layout("AngleSamples")
+    data = angle.encode({s.name: 0 for s in angle.definition.signals})
+    frames = [(800_000 * i, can.Message(timestamp=8e-4 * i, arbitration_id=angle.frame_id,
+                                        is_extended_id=False, data=data), "ANGLE")
+              for i in range(n)]
+    sizes = random.Random(5).choices([1, 3, 4, 9], k=n)
+    batches, at = [], 0
+    for size in sizes:
+        if at >= n:
+            break
+        batches.append(frames[at:at + size])
+        at += size
+    plain = _recorded(tmp_path / "plain.mcap", None, frames)
+    assert _recorded(tmp_path / "batched.mcap", batches, frames) == plain
