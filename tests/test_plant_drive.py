@@ -165,3 +165,27 @@ def test_pressure_above_regulator_maximum_refused() -> None:
         Drive(MACHINE.drive, moi, radius, 9e5)
     with pytest.raises(ModelError, match="above what the drive reaches"):
         pressure_for_speed(MACHINE, load_bat("ash"), 45.0)
+
+
+@pytest.mark.parametrize("above_pa", [0.0, 1e3, 0.2e5, 20e5])
+def test_regulator_without_fill_gives_the_bits_of_fill_times_flow(above_pa: float) -> None:
+    # deriv leaves the fill flow out when the reservoir is at or above the setpoint (fill
+    # 0): its line inflow and the reservoir's pressure rate must be those of 0 * flow, the
+    # zero's sign too, with the reservoir below and above the line's pressure (20 bar)
+    from machine.plant.iso6358 import flow
+
+    moi, radius = _bat("ash")
+    d = Drive(MACHINE.drive, moi, radius, 3 * BAR, 20_000)
+    p_set = d.p_set
+    y = d.y.copy()
+    y[k.Y_PR] = p_set + above_pa
+    dy = np.empty(k.N_DERIV)
+    k.deriv(y, d.p, 0.0, 0.0, p_set, dy)
+    p, pr, tamb = d.p, y[k.Y_PR], d.p[k.P_TAMB]
+    fill = min(max((p_set - pr) / p[k.P_BAND], 0.0), 1.0)
+    assert fill == 0.0
+    want = fill * flow.py_func(p[k.P_CREG], p[k.P_BREG], p[k.P_BLAM], p[k.P_PLINE], tamb, pr,
+                               tamb)
+    got = dy[k.Y_M_LINE]
+    assert got == want and math.copysign(1.0, got) == math.copysign(1.0, want)
+    assert (pr > p[k.P_PLINE]) == (math.copysign(1.0, got) < 0)  # both signs are met

@@ -161,7 +161,13 @@ def deriv(y: np.ndarray, p: np.ndarray, spool: float, t_ext: float, p_set: float
     band = p[P_BAND]
     fill = min(max((p_set - pr) / band, 0.0), 1.0)
     vent = min(max((pr - p_set - band) / band, 0.0), 1.0)
-    m_line = fill * flow(p[P_CREG], p[P_BREG], bl, p[P_PLINE], tamb, pr, tamb)
+    if fill == 0.0 and math.isfinite(pr):
+        # fill * flow(...) for fill = 0 (the reservoir at or above its setpoint: about 70 %
+        # of a session's sub-steps), without the flow: a zero signed as fill times the
+        # flow, whose sign is + unless pr is above the line's (a finite pr: a finite flow)
+        m_line = fill * (0.0 if p[P_PLINE] >= pr else -0.0)
+    else:
+        m_line = fill * flow(p[P_CREG], p[P_BREG], bl, p[P_PLINE], tamb, pr, tamb)
     if vent == 0.0 and pr == pr:
         # vent * flow(...) for vent = 0: a zero, signed as the flow (+ unless pr < patm)
         m_vent = vent * (0.0 if pr >= patm else -0.0)
