@@ -123,12 +123,12 @@ class SessionRecorder:
             for t_ns, msg, sender in run:
                 self.log.can_frame(t_ns, msg, sender)
             return
-        payload = b"".join(bytes(m.data).ljust(DLC_MAX, b"\0") for _, m, _ in run)
-        batch(np.fromiter((t for t, _, _ in run), np.int64, n),
-              np.fromiter((m.arbitration_id for _, m, _ in run), np.uint32, n),
-              np.frombuffer(payload, np.uint8).reshape(n, DLC_MAX),
-              np.fromiter((len(m.data) for _, m, _ in run), np.uint8, n),
-              [sender for _, _, sender in run])
+        times, msgs, senders = zip(*run, strict=True)  # one pass a column, not a genexpr
+        payloads = [m.data for m in msgs]
+        batch(np.array(times, np.int64), np.array([m.arbitration_id for m in msgs], np.uint32),
+              np.frombuffer(b"".join([bytes(d).ljust(DLC_MAX, b"\0") for d in payloads]),
+                            np.uint8).reshape(n, DLC_MAX),
+              np.array([len(d) for d in payloads], np.uint8), list(senders))
 
     def can_frame(self, t_ns: int, msg: can.Message, sender: str) -> None:
         """Log one frame (and what follows from it)."""
@@ -146,8 +146,8 @@ class SessionRecorder:
     def _joint(self, t_ns: int, angle_data: bytes | bytearray) -> None:
         """The bat's joint state from an angle frame and the latest torque frame."""
         if self._torque_data is not None:
-            self._torque = float(self._torque_msg.decode(self._torque_data)["Torque3"])
-        a = math.radians(float(self._angle_msg.decode(angle_data)["Angle3"]))
+            self._torque = float(_signal(self._torque_msg, "Torque3", self._torque_data))
+        a = math.radians(float(_signal(self._angle_msg, "Angle3", angle_data)))
         w = 0.0
         if self._last_angle is not None and t_ns > self._last_angle[0]:
             w = (a - self._last_angle[1]) / ((t_ns - self._last_angle[0]) * 1e-9)
@@ -212,6 +212,16 @@ class SessionRecorder:
             self.log.__exit__(type(err), err, err.__traceback__)  # marked, then raised
             raise
         return self.log.__exit__(*exc)
+
+
+def _signal(lay: Any, name: str, data: bytes | bytearray) -> float:
+    """One signal's physical value from a payload at least the frame's length: unpacked
+    from the frame's word (FrameLayout.unpacker: what decode() gives, without the dict of
+    every signal), or decoded where the layout has no unpacker."""
+    if not lay.fast:
+        return lay.decode(data)[name]
+    word = int.from_bytes(data if len(data) == lay.length else data[:lay.length], "little")
+    return lay.unpacker((name,))(word)[0]
 
 
 def make_log_dir(log_dir: Path) -> None:
