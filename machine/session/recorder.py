@@ -87,12 +87,16 @@ class SessionRecorder:
         angle_id, angle_len = self._angle_id, self._angle_msg.length
         torque_id, torque_len = self._torque_id, self._torque_msg.length
         room = self._room()
+        if len(queued) + len(frames) < room:  # no drain among them (most steps): kept at once
+            queued += frames
+            room = 1 << 62
         for item in frames:
             t_ns, msg, _ = item
-            queued.append(item)
-            if len(queued) >= room:  # the log drains at this frame: hand it over first
-                self._write_queued()
-                queued, room = self._queued, self._room()
+            if room < 1 << 62:
+                queued.append(item)
+                if len(queued) >= room:  # the log drains at this frame: hand it over first
+                    self._write_queued()
+                    queued, room = self._queued, self._room()
             fid = msg.arbitration_id
             if fid == torque_id:
                 if len(msg.data) >= torque_len:
@@ -118,17 +122,19 @@ class SessionRecorder:
         """Frames to the log: one can_batch call, or can_frame each (no can_batch, or a frame
         its rows cannot hold: an extended identifier, a payload longer than 8 bytes)."""
         n = len(run)
-        if batch is None or n < BATCH_MIN or any(
-                m.is_extended_id or len(m.data) > DLC_MAX for _, m, _ in run):
-            for t_ns, msg, sender in run:
-                self.log.can_frame(t_ns, msg, sender)
-            return
-        times, msgs, senders = zip(*run, strict=True)  # one pass a column, not a genexpr
-        payloads = [m.data for m in msgs]
-        batch(np.array(times, np.int64), np.array([m.arbitration_id for m in msgs], np.uint32),
-              np.frombuffer(b"".join([bytes(d).ljust(DLC_MAX, b"\0") for d in payloads]),
-                            np.uint8).reshape(n, DLC_MAX),
-              np.array([len(d) for d in payloads], np.uint8), list(senders))
+        if batch is not None and n >= BATCH_MIN:
+            times, msgs, senders = zip(*run, strict=True)  # a pass a column, not a genexpr
+            payloads = [m.data for m in msgs]
+            lengths = [len(d) for d in payloads]
+            if max(lengths) <= DLC_MAX and not any([m.is_extended_id for m in msgs]):
+                batch(np.array(times, np.int64),
+                      np.array([m.arbitration_id for m in msgs], np.uint32),
+                      np.frombuffer(b"".join([bytes(d).ljust(DLC_MAX, b"\0") for d in payloads]),
+                                    np.uint8).reshape(n, DLC_MAX),
+                      np.array(lengths, np.uint8), list(senders))
+                return
+        for t_ns, msg, sender in run:
+            self.log.can_frame(t_ns, msg, sender)
 
     def can_frame(self, t_ns: int, msg: can.Message, sender: str) -> None:
         """Log one frame (and what follows from it)."""
