@@ -14,17 +14,19 @@ import pytest
 
 import machine.rig.lockstep_bus  # noqa: F401 - registers the interface
 from machine.config.machine import load_machine
+from machine.log import writer as writer_mod
 from machine.log.writer import SessionLog
 from machine.session import recorder as recorder_mod
 from machine.session.calibrate import calibrate, plc_config
-from machine.session.recorder import open_session_log
+from machine.session.recorder import SessionRecorder, open_session_log
 from machine.session.session import Session, ShotPlan
+from plc.packing import layout
 from plc.runtime import ScanRuntime
 from plc.sequence import ShotSequence
 from solver.ball import load_ball
 from solver.bat import load_bat
 
-from .log_helpers import START_NS
+from .log_helpers import ATTACHMENTS, METADATA, START_NS
 from .test_rig_lockstep_bus import FILTERS, _frames
 
 BAT = load_bat("ash")
@@ -116,7 +118,7 @@ class BatchLog(SessionLog):
                                           data=bytes(row[:n])), sender)
 
 
-def _logged_session(log_dir: Path) -> bytes:
+def _logged_session(log_dir: Path, batched: bool = True) -> bytes:
     machine = load_machine()
     cfg = plc_config(calibrate(machine, BAT), machine, BAT)
     meta = {"bat": "ash", "ball": "traditional", "machine": "default", "seed": "0"}
@@ -124,6 +126,8 @@ def _logged_session(log_dir: Path) -> bytes:
     with rec, Session(machine, BAT, BALL, cfg, seed=0, on_frame=rec.can_frame) as s:
         rec.attach_session(s)
         assert s.on_frames == rec.can_frames
+        if not batched:
+            s.on_frames = None  # every frame through rec.can_frame, one call each
         rec.shot(s, s.shot(1, ShotPlan(700.0, 22.0, 27.0)))
         s.run_until(lambda: False, 300_000_000)  # frames after the shot: logged at close
     return rec.path.read_bytes()
@@ -131,13 +135,50 @@ def _logged_session(log_dir: Path) -> bytes:
 
 def test_runs_through_can_batch_write_the_file_frame_by_frame_calls_write(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    plain = _logged_session(tmp_path / "plain")
+    plain = _logged_session(tmp_path / "plain", batched=False)
     BatchLog.calls.clear()
     monkeypatch.setattr(recorder_mod, "SessionLog", BatchLog)
-    # the session's runs are shorter than BATCH_MIN (they go frame by frame, the faster way
-    # for them); the batch path is held to the same file with every run of 2+ through it
-    monkeypatch.setattr(recorder_mod, "BATCH_MIN", 2)
     batched = _logged_session(tmp_path / "batched")
-    # runs end at each joint state (every 5th angle frame, ~14 frames): most are batches
-    assert len(BatchLog.calls) > 100 and sum(BatchLog.calls) > 10_000
+    # The recorder keeps a session's frames and hands them over where the log would drain
+    # them (every PENDING_FRAMES, and at the shot's flush), the joint states and PLC events
+    # written as they come: a few large batches carry every frame, and the file is the one
+    # can_frame a frame writes
+    assert BatchLog.calls and max(BatchLog.calls) == writer_mod.PENDING_FRAMES
+    assert sum(BatchLog.calls) > 10_000
     assert batched == plain
+
+
+def _recorded(path: Path, batches: list[list[tuple[int, can.Message, str]]] | None,
+              frames: list[tuple[int, can.Message, str]]) -> bytes:
+    """A recorder's log of these frames: can_frame each (batches None), or can_frames of
+    each batch."""
+    rec = SessionRecorder(path, METADATA, ATTACHMENTS, start_ns=START_NS)
+    with rec:
+        if batches is None:
+            for t_ns, msg, sender in frames:
+                rec.can_frame(t_ns, msg, sender)
+        else:
+            for batch in batches:
+                rec.can_frames(batch)
+    return path.read_bytes()
+
+
+def test_joint_states_land_where_frame_by_frame_puts_them(tmp_path: Path) -> None:
+    # every frame an angle frame: a joint state every JOINT_EVERY of them, so one comes
+    # from the frame at which the log drains (PENDING_FRAMES * 5 is a multiple of both):
+    # it goes after that drain, as can_frame puts it, not before
+    n = writer_mod.PENDING_FRAMES * recorder_mod.JOINT_EVERY + 7
+    angle = layout("AngleSamples")
+    data = angle.encode({s.name: 0 for s in angle.definition.signals})
+    frames = [(800_000 * i, can.Message(timestamp=8e-4 * i, arbitration_id=angle.frame_id,
+                                        is_extended_id=False, data=data), "ANGLE")
+              for i in range(n)]
+    sizes = random.Random(5).choices([1, 3, 4, 9], k=n)
+    batches, at = [], 0
+    for size in sizes:
+        if at >= n:
+            break
+        batches.append(frames[at:at + size])
+        at += size
+    plain = _recorded(tmp_path / "plain.mcap", None, frames)
+    assert _recorded(tmp_path / "batched.mcap", batches, frames) == plain
