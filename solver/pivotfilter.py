@@ -17,10 +17,10 @@ from functools import lru_cache
 
 import numpy as np
 
+from .butterworth import lowpass_biquad, step_state
 from .errors import ModelError
 
 DEFAULT_CUTOFF_HZ = 300.0
-ORDER = 2
 
 
 def check_cutoff(cutoff_hz: float, sample_s: float) -> None:
@@ -54,12 +54,13 @@ def lowpass(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
 
 @lru_cache(maxsize=16)
 def _sections(cutoff_hz: float, sample_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """The filter's second-order sections and their step-response initial state
-    (scipy.signal.sosfilt_zi), designed once per cut-off and sampling."""
-    import scipy.signal  # here: its import costs ~0.5 s, which most of batrig never needs
-
-    sos = scipy.signal.butter(ORDER, cutoff_hz, btype="low", fs=1.0 / sample_s, output="sos")
-    zi = np.ascontiguousarray(scipy.signal.sosfilt_zi(sos))
+    """The filter's second-order section (1, 6) and its step-response initial state (1, 2)
+    (scipy.signal's butter and sosfilt_zi, to round-off), designed once per cut-off and
+    sampling."""
+    b, a = lowpass_biquad(cutoff_hz, 1.0 / sample_s)
+    sos = np.concatenate([b, a])[np.newaxis, :]
+    # One section: sosfilt_zi's scale (the DC gain of the sections before it) is 1.
+    zi = step_state(b, a)[np.newaxis, :]
     sos.setflags(write=False)
     zi.setflags(write=False)
     return sos, zi

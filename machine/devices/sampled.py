@@ -17,9 +17,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import butter, lfilter_zi
 
 from plc.packing import IDENTITY, LINEAR, FrameLayout
+from solver.butterworth import lowpass_biquad, step_state
 
 from ..config.devices import AnalogSpec
 from ..plant.plant import Plant, PlantChunk
@@ -266,8 +266,8 @@ class SampledSensor(Device):
         nyq = 0.5 / dt_s
         self.filtered = 0.0 < spec.bandwidth_hz < 0.9 * nyq
         if self.filtered:
-            b, a = butter(2, spec.bandwidth_hz / nyq)
-            self.filt[0], self.filt[1], self.filt[2, :2] = b, a, lfilter_zi(b, a)
+            b, a = lowpass_biquad(spec.bandwidth_hz, 2.0 * nyq)
+            self.filt[0], self.filt[1], self.filt[2, :2] = b, a, step_state(b, a)
         self.bank = bank if bank is not None else SensorBank()
         self._index, *self.rows = self.bank.add(self)
         self._codec = codec = self.codec(frame)
