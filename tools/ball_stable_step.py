@@ -7,7 +7,10 @@ central differences at rest (ballfe_setup.critical_step, 2 / omega_max of the lu
 M^-1 K) and the fraction of it the default step (tssfac 0.85 of the estimate) is. Then the
 discretisation error of the step against the mesh's: bat impacts (traditional ball,
 22 m/s swing, 27 m/s pitch) at tssfac 0.6, 0.85, 0.95 and 1.0 on the default mesh, and
-the default mesh against the fine one at 0.85.
+the default mesh against the fine one at 0.85. Each tssfac twice: as FEOptions sizes the
+contact springs (k = penalty_scale m / dt0^2, so a larger step makes them softer), and with
+penalty_scale scaled by (tssfac / 0.85)^2 so that k stays the default's: the second is the
+time integration's own error, the first adds the contact's change of stiffness.
 """
 
 from __future__ import annotations
@@ -45,11 +48,16 @@ def step_against_mesh_error() -> None:
         fine = bat_impact(bat, ball, loc, 22.0, 27.0, mesh="fine")
         print(f"{name} at {loc * 1e3:.0f} mm: default mesh vs fine, hit speed "
               f"{base.hit_speed_m_s / fine.hit_speed_m_s - 1:+.2e}, COR {base.cor - fine.cor:+.5f}")
+        default = FEOptions()
         for tss in TSSFACS:
             r = bat_impact(bat, ball, loc, 22.0, 27.0, options=FEOptions(tssfac=tss))
+            same_k = FEOptions(tssfac=tss,
+                               penalty_scale=default.penalty_scale * (tss / default.tssfac)**2)
+            k = bat_impact(bat, ball, loc, 22.0, 27.0, options=same_k)
             print(f"   tssfac {tss:4.2f}: {r.steps:5d} steps, hit speed {r.hit_speed_m_s:.5f} m/s"
                   f" ({r.hit_speed_m_s / base.hit_speed_m_s - 1:+.2e} against 0.85), COR "
-                  f"{r.cor:.5f}")
+                  f"{r.cor:.5f}; the default's contact stiffness: "
+                  f"{k.hit_speed_m_s / base.hit_speed_m_s - 1:+.2e}")
 
 
 if __name__ == "__main__":
