@@ -20,8 +20,14 @@ DENSE_ABOVE = 0.25
 # Inverse iteration leaves each vector's share of another mode at about
 # eps lambda_max / gap; where the vectors' M-inner products exceed this, two eigenvalues
 # are too close for it and the dense solver serves. 1e-10 keeps a modal sum's error 1e4
-# inside issue 14's 1e-6 bound on results, and 10x above the bats' own (3-9e-12).
+# inside the 1e-6 (relative, hit speed and omega) that a faster computation may move
+# results by, and 10x above the bats' own (3-9e-12).
 ORTHOGONALITY = 1e-10
+# A vector that still carries a mode outside the returned ones passes that check; its
+# residual K v - lambda M v does not. Bound: RESIDUAL eps lambda_max max|M v| per vector
+# (the bats' vectors reach 0.4 of eps lambda_max max|M v|; a share d of another mode adds
+# ~d lambda_max max|M v|, so the bound holds every vector's error to ~64 eps).
+RESIDUAL = 64.0
 _START_SEED = 14  # the fixed start of inverse iteration: the same pencil, the same vectors
 
 
@@ -52,12 +58,21 @@ def lowest_eigenpairs(k: np.ndarray, m: np.ndarray,
     if info != 0:
         raise ModelError(f"banded eigenvalues: LAPACK info {info} (is the mass matrix "
                          "positive definite?)")
+    lam_max = values[-1]
     values = values[:count].copy()
     if np.max(np.abs(vectors @ mvectors.T - np.eye(count))) > ORTHOGONALITY:
+        return _dense(k, m, count)
+    residual = np.abs(vectors @ k - values[:, np.newaxis] * mvectors).max(axis=1)
+    bound = RESIDUAL * np.finfo(float).eps * lam_max * np.abs(mvectors).max(axis=1)
+    if np.any(residual > bound):
         return _dense(k, m, count)
     return values, vectors.T
 
 
 def _dense(k: np.ndarray, m: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """lowest_eigenpairs by scipy's dense solver."""
-    return scipy.linalg.eigh(k, m, subset_by_index=(0, count - 1))
+    """lowest_eigenpairs by scipy's dense solver, with the band path's sign (each vector's
+    largest component positive), so that neither path's vectors depend on which ran."""
+    values, vectors = scipy.linalg.eigh(k, m, subset_by_index=(0, count - 1))
+    big = np.abs(vectors).argmax(axis=0)
+    vectors *= np.where(vectors[big, np.arange(count)] > 0.0, 1.0, -1.0)
+    return values, vectors

@@ -109,9 +109,7 @@ def test_repeated_eigenvalues_go_to_the_dense_solver(monkeypatch: pytest.MonkeyP
     for j in (n, n + 1):
         m[j, j] = 0.01  # kg, a shell mode's order
         k[j, j] = 0.01 * lam
-    calls = []
-    dense = bandeig._dense
-    monkeypatch.setattr(bandeig, "_dense", lambda *a: calls.append(1) or dense(*a))
+    calls = _counting_dense(monkeypatch)
     vals, vecs = lowest_eigenpairs(k, m, 20)
     assert calls == [1]
     _check_against_dense(k, m, vals, vecs, skip_rigid=False)
@@ -119,13 +117,45 @@ def test_repeated_eigenvalues_go_to_the_dense_solver(monkeypatch: pytest.MonkeyP
     assert np.sum(np.abs(vals - lam) <= C * EPS * lam_max) == 2
 
 
-def test_a_wide_band_is_solved_dense() -> None:
-    """A full pencil (no band) still gets its lowest eigenpairs."""
+def _counting_dense(monkeypatch: pytest.MonkeyPatch) -> list:
+    """Make bandeig._dense count its calls; the list it appends to."""
+    calls: list = []
+    dense = bandeig._dense
+    monkeypatch.setattr(bandeig, "_dense", lambda *a: calls.append(1) or dense(*a))
+    return calls
+
+
+def test_a_wide_band_is_solved_dense(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A full pencil (no band) goes to the dense solver and gets its lowest eigenpairs."""
     rng = np.random.default_rng(3)
     a = rng.standard_normal((12, 12))
     k = a @ a.T
     m = np.eye(12) + 0.1 * np.ones((12, 12))
+    calls = _counting_dense(monkeypatch)
     vals, vecs = lowest_eigenpairs(k, m, 4)
+    assert calls == [1]
+    _check_against_dense(k, m, vals, vecs, skip_rigid=False)
+
+
+def test_a_vector_carrying_an_unreturned_mode_goes_to_the_dense_solver(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The last returned vector given a 1e-8 share of the first mode not returned: still
+    M-orthonormal to 1e-16 (so the orthogonality check passes it), but its residual is
+    1e-8 (lambda_21 - lambda_20) |M v|, far above 64 eps lambda_max |M v|."""
+    k, m = _pencil(bat_modal(load_bat("ash"), 0.7))
+    _, exact = scipy.linalg.eigh(k, m, subset_by_index=(20, 20))
+    kernel = bandeig.banded_eigenpairs
+
+    def contaminated(kband, mband, start, values, vectors, mvectors):  # noqa: ANN001, ANN202
+        info = kernel(kband, mband, start, values, vectors, mvectors)
+        vectors[-1] += 1e-8 * exact[:, 0]
+        mvectors[-1] = m @ vectors[-1]
+        return info
+
+    monkeypatch.setattr(bandeig, "banded_eigenpairs", contaminated)
+    calls = _counting_dense(monkeypatch)
+    vals, vecs = lowest_eigenpairs(k, m, 20)
+    assert calls == [1]
     _check_against_dense(k, m, vals, vecs, skip_rigid=False)
 
 
