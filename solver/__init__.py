@@ -7,9 +7,10 @@ import importlib
 import os
 from typing import TYPE_CHECKING, Any
 
-# The linear algebra here is small (a ~200x200 eigenproblem per impact location): a
-# multithreaded BLAS gains nothing on it, turns a 6 ms eigh into 100-400 ms on a loaded
-# 2-core machine and makes its last bits depend on the thread count. One thread unless
+# The linear algebra here is small (a ~200-DOF banded eigenproblem per impact location, the
+# response's products): a multithreaded BLAS gains nothing on it (it turned the former 6 ms
+# dense eigh into 100-400 ms on a loaded 2-core machine) and makes last bits depend on the
+# thread count. One thread unless
 # the user asked otherwise; effective only if set before numpy is first imported.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")

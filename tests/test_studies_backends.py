@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 
@@ -33,6 +34,18 @@ TRAD, SYN = load_ball("traditional"), load_ball("synthetic")
 POINTS = [ImpactPoint(load_bat("ash"), TRAD, x, 22.0, 27.0, "coarse") for x in (0.5, 0.65, 0.8)]
 POINTS += [ImpactPoint(load_bat("aluminum"), TRAD, 0.7, 31.0, 27.0, "coarse"),
            WallPoint(SYN, 49.0, "coarse")]
+
+
+@pytest.fixture(autouse=True)
+def _finalize_dask_leftovers():
+    """Collect after each test, so that the finalizers of the Dask clients, clusters and
+    failed connections these tests leave run here. Run later, inside another test's
+    ast.parse (matplotlib's style files, pytest's assertion rewriting), one that formats a
+    traceback nests a second parse, which CPython 3.11.7's ast.parse turns into
+    "SystemError: AST constructor recursion depth mismatch" (cpython#106905, fixed in
+    3.11.8); seen as errors in tests/test_studies_studycache.py's set-up after this file."""
+    yield
+    gc.collect()
 
 
 def same(a, b) -> bool:

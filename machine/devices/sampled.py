@@ -262,7 +262,7 @@ class SampledSensor(Device):
         self.period_ns = round(1e9 / spec.sample_hz)
         self.latency_ns = round(spec.latency_s * 1e9)
         self._buf: list[list[float]] = []  # one [channel values] per sample
-        self.filt = np.zeros((3, 3))  # the amplifier's biquad: b, a, lfilter_zi(b, a)
+        self.filt = np.zeros((3, 3))  # the amplifier's biquad: b, a, step_state(b, a)
         nyq = 0.5 / dt_s
         self.filtered = 0.0 < spec.bandwidth_hz < 0.9 * nyq
         if self.filtered:

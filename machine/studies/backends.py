@@ -1,10 +1,12 @@
 """Where points are computed: a local pool of worker processes, or an existing Dask cluster.
 
 Both compute in processes whose BLAS runs on one thread. That is not only for speed: the
-bat's eigen-solution (scipy.linalg.eigh) differs in its last bits between one and several
-OpenBLAS threads, so only pinned processes give numbers that are the same on every backend
-and equal to the cache's. The local pool pins its workers through their environment (it
-must be set before numpy loads, hence when the fork server, or a spawned worker, starts;
+solver's linear algebra (the bat's banded eigen-reduction in LAPACK, the response's blocked
+stress products, scipy's dense eigh where a pencil needs it) may differ in its last bits
+between one and several OpenBLAS threads (the dense eigh was seen to), so only pinned
+processes give numbers that are the same on every backend and equal to the cache's. The
+local pool pins its workers through their environment (it must be set before numpy loads,
+hence when the fork server, or a spawned worker, starts;
 the fork server starts with the first pool, inside its pinned environment); a Dask nanny
 pins its workers by default (distributed's `nanny.pre-spawn-environ`). Every task also
 holds BLAS to one thread itself where threadpoolctl is installed (blas.py), so a worker

@@ -296,7 +296,9 @@ class StudyWriter:
 
     def __exit__(self, *exc: object) -> None:
         self._thread.shutdown(wait=True, cancel_futures=True)
-        self._files.shutdown(wait=True, cancel_futures=True)
+        # Not cancelled: a queued write is a finished study's files (5-15 ms each), which an
+        # error or Ctrl-C elsewhere must not throw away.
+        self._files.shutdown(wait=True)
         self._stack.close()
 
     def _style(self) -> None:
