@@ -25,15 +25,9 @@ SPOOL = {"extend": 1.0, "centre": 0.0, "retract": -1.0}
 
 @functools.cache
 def zero_torque(n: int) -> np.ndarray:
-    """n zeros, shared: the external torque when there is none (the kernel only reads it;
-    a read-only flag would make numba compile it a second time)."""
-    z = _ZEROS.get(n)
-    if z is None:
-        z = _ZEROS[n] = np.zeros(n)
-    return z
-
-
-_ZEROS: dict[int, np.ndarray] = {}  # zero_torque's, by length (one or two a session asks for)
+    """n zeros, shared: the external torque when there is none. Never written (the kernels
+    only read it); not flagged read-only, which would make numba compile them a second time."""
+    return np.zeros(n)
 
 
 @dataclass(frozen=True)
