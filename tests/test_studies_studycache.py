@@ -218,3 +218,16 @@ def test_matplotlib_runs_on_the_writer_thread_only_and_a_table_asks_no_points(
     written = _bytes(root / "threads")
     assert written == {k: v for k, v in _bytes(root / "first").items()
                        if k.split(".")[0] in names}
+
+
+def test_a_static_study_that_asks_the_runner_is_refused(monkeypatch) -> None:
+    # table1 runs on the writer thread beside the point studies, whose Runner is not
+    # thread-safe: a static study asking it for anything must fail at once, not race.
+    from machine.studies import study_module
+
+    def asks(ctx):
+        return ctx.runner.mark()
+
+    monkeypatch.setattr(study_module("table5"), "run", asks)
+    with pytest.raises(studycache.StudyError, match="static study 'table5' asked the runner"):
+        studycache._execute("table5", None, StudySettings(mesh="coarse"), None, None)

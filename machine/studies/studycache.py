@@ -25,7 +25,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import ExitStack, contextmanager
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from plc.atomicfile import open_replacing
 
@@ -208,15 +208,30 @@ def _stored(name: str, settings: StudySettings, runner: Runner, progress: Progre
     return key, None
 
 
+class _NoRunner:
+    """The runner a static study is given. It runs on the writer thread beside the studies
+    that ask the shared Runner for points, and the Runner is not thread-safe: a static study
+    that asked for anything would race them, so asking is refused at once."""
+
+    def __init__(self, name: str) -> None:
+        self._name = name
+
+    def __getattr__(self, attr: str) -> Any:
+        raise StudyError(f"static study '{self._name}' asked the runner for '{attr}': a "
+                         "study in STATIC runs beside the others and may not compute points")
+
+
 def _execute(name: str, key: str | None, settings: StudySettings, runner: Runner,
              progress: Progress | None) -> _Ran:
     """Run study `name` (its figure as made), with the point keys it asked for."""
     from .common import StudyContext
 
-    ctx = StudyContext(settings, runner, progress)
     if name in STATIC:
-        # It asks the runner for nothing, so it may run beside a study that does.
+        # It asks the runner for nothing (_NoRunner holds it to that), so it may run beside
+        # a study that does.
+        ctx = StudyContext(settings, cast(Runner, _NoRunner(name)), progress)
         return _Ran(study_module(name).run(ctx), key, (), False)
+    ctx = StudyContext(settings, runner, progress)
     mark = runner.mark()
     result = study_module(name).run(ctx)
     return _Ran(result, key, runner.keys_since(mark), False)
