@@ -15,7 +15,6 @@ the barrel's modal damping dissipated.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -170,19 +169,19 @@ def _maps(modal: BatModal) -> ResponseMaps:
     stress = mom * outer_fibre_factor(modal, sec=sec, stack=stack)[:, None]
     core = mom * outer_fibre_factor(modal, 0, sec=sec, stack=stack)[:, None]
     if modal.grip is None:
-        maps = ResponseMaps(modal.K_full[p, free] @ modal.shapes, np.zeros(nm),
-                            modal.M_full[p, free] @ modal.shapes, stress, core)
+        pivot = (modal.K_full[p, free] @ modal.shapes, np.zeros(nm),
+                 modal.M_full[p, free] @ modal.shapes)
+        damped = None
     else:
         # The grip's force on the bat: -k w_p - c w_p'.
         psi = modal.pivot_shape
-        maps = ResponseMaps(-modal.grip.stiffness_N_m * psi, -modal.grip.damping_N_s_m * psi,
-                            np.zeros(nm), stress, core, damped_modes(modal))
-    extra = {"at_rest": modal.target(0.0), "stress_t": np.ascontiguousarray(stress.T),
-             "core_stress_t": np.ascontiguousarray(core.T)}
-    for arr in (maps.pivot_q, maps.pivot_qd, maps.pivot_qdd, stress, core,
-                extra["stress_t"], extra["core_stress_t"]):
+        pivot = (-modal.grip.stiffness_N_m * psi, -modal.grip.damping_N_s_m * psi,
+                 np.zeros(nm))
+        damped = damped_modes(modal)
+    stress_t, core_t = np.ascontiguousarray(stress.T), np.ascontiguousarray(core.T)
+    for arr in (*pivot, stress, core, stress_t, core_t):
         arr.setflags(write=False)
-    return dataclasses.replace(maps, **extra)
+    return ResponseMaps(*pivot, stress, core, damped, modal.target(0.0), stress_t, core_t)
 
 
 def swing_target(modal: BatModal, omega_rad_s: float) -> ModalTarget:
