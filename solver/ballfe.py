@@ -200,6 +200,7 @@ class _Prepared:
     dt0: float  # the largest stable step (s) times tssfac
     kpen: np.ndarray  # (ns,) contact penalty stiffness (N/m/rad)
     conn: np.ndarray  # chunked connectivity
+    slots: np.ndarray  # node_slots of the connectivity
     ref_chunked: np.ndarray  # chunked reference data
     state0: np.ndarray  # chunked element state of the unstrained ball
     # Writable copies of the kernels' inputs that they only read, handed to run_impact and
@@ -219,6 +220,7 @@ class _KernelInputs:
     ref: np.ndarray
     kpen: np.ndarray
     conn: np.ndarray
+    slots: np.ndarray
     ref_chunked: np.ndarray
 
 
@@ -243,11 +245,13 @@ def _prepared(ball: Ball, mesh: str, opts: FEOptions, w0_m: float) -> _Prepared:
     kpen = opts.penalty_scale * mass[grid.surface] / dt0**2
     cbar, hist = setup.fresh_state(grid.n_elements)
     conn, ref_chunked = el.chunked_conn(grid.elements), el.chunked(ref)
+    slots = el.node_slots(grid.elements, grid.n_nodes)
     inputs = _KernelInputs(par.copy(), mass.copy(), on_axis.copy(), ref.copy(), kpen.copy(),
-                           conn.copy(), ref_chunked.copy())
-    prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen, conn, ref_chunked,
+                           conn.copy(), slots.copy(), ref_chunked.copy())
+    prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen, conn, slots, ref_chunked,
                      el.chunked(np.hstack([cbar, hist])), inputs)
-    for arr in (par, x, mass, on_axis, ref, kpen, prep.conn, prep.ref_chunked, prep.state0):
+    for arr in (par, x, mass, on_axis, ref, kpen, prep.conn, prep.slots, prep.ref_chunked,
+                prep.state0):
         arr.setflags(write=False)
     return prep
 
@@ -298,6 +302,7 @@ def impact(
         inputs.mass,
         inputs.on_axis,
         inputs.conn,
+        inputs.slots,
         inputs.ref_chunked,
         state,
         inputs.par,

@@ -70,7 +70,11 @@ O_QHOOP = 14  # ... and of the hoop force V0 P_tt / (4 R_c) on every node (ledge
 O_RATE = 15  # 1 / element stable step (1/s): the scatter takes the largest, then 1/it
 O_VISC = 16  # Maxwell-arm dissipation over dt_prev (J/rad)
 O_OK = 17  # 1.0 if the element is sound, 0.0 if degenerate (or J beyond LOG_RANGE)
-N_OUT = 18
+O_ZERO = 18  # never written, zero from the caller: where node_slots' unused slots point
+N_OUT = 19
+# Elements a node belongs to, at most: 4 inside a structured mesh, 3 at the O-grid's core
+# corners (ballmesh): node_slots refuses a mesh with more.
+MAX_VALENCE = 4
 
 # Fields of the element state `state` (N_STATE): Cbar (RR, ZZ, TT, RZ), then h.
 N_STATE = 8
@@ -111,6 +115,27 @@ def unchunked(blocks: np.ndarray, n_elements: int, k: int) -> np.ndarray:
     nc = blocks.shape[0]
     return np.ascontiguousarray(
         blocks.reshape(nc, k, CHUNK).transpose(0, 2, 1).reshape(nc * CHUNK, k)[:n_elements])
+
+
+def node_slots(conn: np.ndarray, n_nodes: int) -> np.ndarray:
+    """(2, n_nodes, MAX_VALENCE) uint32 indices into element_update's out, flattened: [0, a]
+    node a's forces along r from the elements at it, in element order, [1, a] along z; the
+    unused slots point at an O_ZERO entry."""
+    ne = conn.shape[0]
+    elem = np.repeat(np.arange(ne), 4)
+    corner = np.tile(np.arange(4), ne)
+    node = np.asarray(conn).ravel()
+    index = (elem // CHUNK) * (N_OUT * CHUNK) + (O_NR0 + corner) * CHUNK + elem % CHUNK
+    order = np.lexsort((elem, node))
+    counts = np.bincount(node, minlength=n_nodes)
+    if counts.max() > MAX_VALENCE:
+        raise ValueError(f"a node belongs to {counts.max()} elements, at most {MAX_VALENCE}")
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    rank = np.arange(4 * ne) - first[node[order]]
+    slots = np.full((2, n_nodes, MAX_VALENCE), O_ZERO * CHUNK, dtype=np.uint32)
+    slots[0, node[order], rank] = index[order]
+    slots[1, node[order], rank] = index[order] + (O_NZ0 - O_NR0) * CHUNK
+    return slots
 
 
 def chunked_conn(conn: np.ndarray) -> np.ndarray:
@@ -202,9 +227,9 @@ def element_update(
     dt_prev the step that led to x^n (s), 0 at the start. Elements come in nc chunks of
     CHUNK (see chunked; the last padded with copies of element 0): conn (nc CHUNK, 4) int32;
     ref (nc, N_REF CHUNK); state (nc, N_STATE CHUNK) the previous Cbar and Maxwell arm strain
-    h (-), updated in place; geo (N_GEO CHUNK,) scratch; out (nc, N_OUT CHUNK) overwritten,
-    row k of a chunk at k CHUNK (O_*). element_scatter gathers the nodes. n_elements: the
-    real ones (the rest pad the last chunk).
+    h (-), updated in place; geo (N_GEO CHUNK,) scratch; out (nc, N_OUT CHUNK) overwritten
+    but for its O_ZERO row, row k of a chunk at k CHUNK (O_*). element_scatter gathers the
+    nodes. n_elements: the real ones (the rest pad the last chunk).
 
     Returns the ledger's powers (W/rad) of the applied hourglass and bulk-viscosity forces at
     the node velocities v^(n-1/2): (hourglass, bulk) of the new forces F^n, then (hourglass,
@@ -456,16 +481,27 @@ def element_update(
     return new_hg, new_q, old_hg, old_q
 
 
+@numba.njit(cache=True, nogil=True)
+def node_sums(slots: np.ndarray, flat: np.ndarray, f: np.ndarray) -> None:
+    """f[k, a] = the sum of flat over node a's slots[k, a] (node_slots), k = r, z (N/rad)."""
+    # No fastmath: the sums stay in element order, as a scatter of += in element order
+    # adds them (a slot at O_ZERO adds an exact 0).
+    for k in range(2):
+        for a in range(slots.shape[1]):
+            f[k, a] = ((flat[slots[k, a, 0]] + flat[slots[k, a, 1]]) + flat[slots[k, a, 2]]) \
+                + flat[slots[k, a, 3]]
+
+
 @numba.njit(cache=True, nogil=True, fastmath=FAST)
 def element_scatter(
-    n_elements: int, conn: np.ndarray, out: np.ndarray, f: np.ndarray
+    n_elements: int, slots: np.ndarray, out: np.ndarray, f: np.ndarray
 ) -> tuple[int, float, float]:
     """Gather element_update's out into the applied element forces f ((2, nn), overwritten).
 
-    The first n_elements of element_update's conn and out (chunked) are real; f is
-    -(internal) - hourglass (N/rad), summed node by node in element order. Returns (first
-    degenerate element or -1, smallest element step (s), energy dissipated by the Maxwell
-    arms over the step (J/rad)).
+    The first n_elements of out (chunked) are real, its O_ZERO row zero; slots: node_slots
+    of the connectivity. f is -(internal) - hourglass (N/rad), summed node by node in element
+    order. Returns (first degenerate element or -1, smallest element step (s), energy
+    dissipated by the Maxwell arms over the step (J/rad)).
     """
     # Soundness, smallest step and dissipation first, over whole rows (vector loops). The
     # padding copies element 0, so its O_OK and O_RATE are element 0's: only O_VISC is
@@ -485,22 +521,9 @@ def element_scatter(
         for e in range(n_elements):
             if out[e // CHUNK, O_OK * CHUNK + e % CHUNK] == 0.0:
                 return e, dt_min, visc
-    f[:, :] = 0.0
-    for e in range(n_elements):
-        o = out[e // CHUNK]
-        j = e % CHUNK
-        n0 = conn[e, 0]
-        n1 = conn[e, 1]
-        n2 = conn[e, 2]
-        n3 = conn[e, 3]
-        f[0, n0] += o[(O_NR0 + 0) * CHUNK + j]
-        f[0, n1] += o[(O_NR0 + 1) * CHUNK + j]
-        f[0, n2] += o[(O_NR0 + 2) * CHUNK + j]
-        f[0, n3] += o[(O_NR0 + 3) * CHUNK + j]
-        f[1, n0] += o[(O_NZ0 + 0) * CHUNK + j]
-        f[1, n1] += o[(O_NZ0 + 1) * CHUNK + j]
-        f[1, n2] += o[(O_NZ0 + 2) * CHUNK + j]
-        f[1, n3] += o[(O_NZ0 + 3) * CHUNK + j]
+    # Node by node (a gather): each node's sum is independent, where a scatter of += chains
+    # a load on the store before it at every shared node.
+    node_sums(slots, out.reshape(-1), f)
     return -1, dt_min, visc
 
 
@@ -529,7 +552,7 @@ def element_forces(
     ne = conn.shape[0]
     nc = n_chunks(ne)
     state = chunked(np.hstack([cbar, hist]))
-    out = np.zeros((nc, N_OUT * CHUNK))
+    out = np.zeros((nc, N_OUT * CHUNK))  # O_ZERO too
     ref_c = chunked(np.ascontiguousarray(ref, dtype=np.float64))
     conn_c = chunked_conn(conn)
     element_update(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
@@ -537,7 +560,7 @@ def element_forces(
                    conn_c, ref_c, state, par, np.empty(N_GEO * CHUNK), out, ne)
     nn = x.shape[0]
     ft = np.empty((2, nn))
-    bad, dt_min, visc = element_scatter(ne, conn_c, out, ft)
+    bad, dt_min, visc = element_scatter(ne, node_slots(conn, nn), out, ft)
     flat = unchunked(state, ne, N_STATE)
     cbar[:, :] = flat[:, :4]
     hist[:, :] = flat[:, 4:]

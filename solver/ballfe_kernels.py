@@ -207,6 +207,7 @@ def run_impact(
     mass: np.ndarray,
     on_axis: np.ndarray,
     conn: np.ndarray,
+    slots: np.ndarray,
     ref: np.ndarray,
     state: np.ndarray,
     par: np.ndarray,
@@ -231,7 +232,8 @@ def run_impact(
 
     x, v: (nn, 2) start coordinates (m) and velocities (m/s); at the end x^n and v^n.
     mass: (nn,) kg/rad; on_axis: (nn,) bool, r fixed there. conn, ref, state, par, geo,
-    out: as element_update (chunked, ballfe_element.chunked), n_elements of them real.
+    out: as element_update (chunked, ballfe_element.chunked), n_elements of them real;
+    slots: ballfe_element.node_slots of the connectivity, for element_scatter.
     surf: (ns,) int32 surface nodes; kpen: (ns,) penalty stiffness (N/m/rad). omega, zeta,
     phi, q, qd: (nm,) target modes (target.ModalTarget); q, qd hold the state at the end.
     ctl: (N_CTL,). t_out, f_out, v_out, w_out: (nbuf,) samples of time (s), contact force
@@ -253,7 +255,8 @@ def run_impact(
     for a in range(nn):
         inv_mz[a] = 1.0 / mass[a]
         inv_mr[a] = 0.0 if on_axis[a] else inv_mz[a]
-    # element_update's ledger powers read the forces of the step before from out.
+    # element_update's ledger powers read the forces of the step before from out (and the
+    # scatter's unused slots its O_ZERO row, which nothing writes).
     out[:, :] = 0.0
     ch = np.empty(nm)
     sh = np.empty(nm)
@@ -302,7 +305,7 @@ def run_impact(
         prev_hg, prev_q = new_hg, new_q
         new_hg, new_q, old_hg, old_q = element_update(xr, xz, vr, vz, dt_prev, conn, ref,
                                                       state, par, geo, out, n_elements)
-        bad, dt_stable, visc = element_scatter(n_elements, conn, out, f)
+        bad, dt_stable, visc = element_scatter(n_elements, slots, out, f)
         if bad >= 0:
             status = 1
             info[I_ELEMENT] = bad

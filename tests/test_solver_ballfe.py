@@ -280,5 +280,36 @@ def test_repeated_impacts_share_set_up_the_kernel_leaves_alone() -> None:
     assert second.final_velocity_m_s == first.final_velocity_m_s
     assert np.array_equal(second.force_N, first.force_N)
     prep = _prepared(TRADITIONAL, "coarse", _DEFAULT_OPTIONS, 0.0)
-    for name in ("par", "mass", "on_axis", "ref", "kpen", "conn", "ref_chunked"):
+    for name in ("par", "mass", "on_axis", "ref", "kpen", "conn", "slots",
+                 "ref_chunked"):
         assert np.array_equal(getattr(prep.kernel_inputs, name), getattr(prep, name)), name
+
+
+def test_node_major_scatter_is_the_element_order_sum() -> None:
+    # element_scatter sums each node's element forces node by node from node_slots; it must
+    # be a scatter of += in element order to the bit (the order the kernel's sums always
+    # had, so the guarded impacts do not move), O_ZERO slots adding nothing. Random out
+    # rows stand in for element forces: any wrong or missing slot changes a sum.
+    mesh = ball_mesh(TRADITIONAL.radius_m, "default")
+    ne, nn = mesh.n_elements, mesh.n_nodes
+    rng = np.random.default_rng(3)
+    out = rng.standard_normal((el.n_chunks(ne), el.N_OUT * el.CHUNK))
+    out[:, el.O_ZERO * el.CHUNK:(el.O_ZERO + 1) * el.CHUNK] = 0.0
+    out[:, el.O_OK * el.CHUNK:(el.O_OK + 1) * el.CHUNK] = 1.0
+    expected = np.zeros((2, nn))
+    for e, nodes in enumerate(mesh.elements):
+        row, j = out[e // el.CHUNK], e % el.CHUNK
+        for c, a in enumerate(nodes):
+            expected[0, a] += row[(el.O_NR0 + c) * el.CHUNK + j]
+            expected[1, a] += row[(el.O_NZ0 + c) * el.CHUNK + j]
+    f = np.full((2, nn), np.nan)
+    bad, _, _ = el.element_scatter(ne, el.node_slots(mesh.elements, nn), out, f)
+    assert bad == -1
+    assert np.array_equal(f, expected)
+
+
+def test_node_slots_refuse_a_node_in_too_many_elements() -> None:
+    # Five quads around one node (a mesh ballmesh never makes) do not fit MAX_VALENCE = 4.
+    fan = np.array([[0, k, k + 5, k % 5 + 1] for k in range(1, 6)])
+    with pytest.raises(ValueError, match="belongs to 5 elements"):
+        el.node_slots(fan, 11)
