@@ -139,10 +139,11 @@ def node_slots(conn: np.ndarray, n_nodes: int) -> np.ndarray:
 
 
 def chunked_conn(conn: np.ndarray) -> np.ndarray:
-    """(n_chunks CHUNK, 4) int32 connectivity, padded with element 0's nodes."""
+    """(n_chunks CHUNK, 4) uint32 connectivity, padded with element 0's nodes (unsigned: no
+    negative-index fix-up on each of the gather's indirect loads)."""
     nc = n_chunks(conn.shape[0])
     pad = np.repeat(conn[:1], nc * CHUNK - conn.shape[0], axis=0)
-    return np.ascontiguousarray(np.concatenate([conn, pad]), dtype=np.int32)
+    return np.ascontiguousarray(np.concatenate([conn, pad]), dtype=np.uint32)
 
 
 @numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -225,7 +226,7 @@ def element_update(
     Struct-of-arrays so that the loop vectorises (no call, no branch that leaves it, no
     reduction): xr, xz, vr, vz (nn,) coordinates x^n (m) and velocities v^(n-1/2) (m/s);
     dt_prev the step that led to x^n (s), 0 at the start. Elements come in nc chunks of
-    CHUNK (see chunked; the last padded with copies of element 0): conn (nc CHUNK, 4) int32;
+    CHUNK (see chunked; the last padded with copies of element 0): conn (nc CHUNK, 4) uint32;
     ref (nc, N_REF CHUNK); state (nc, N_STATE CHUNK) the previous Cbar and Maxwell arm strain
     h (-), updated in place; geo (N_GEO CHUNK,) scratch; out (nc, N_OUT CHUNK) overwritten
     but for its O_ZERO row, row k of a chunk at k CHUNK (O_*). element_scatter gathers the
