@@ -158,9 +158,10 @@ def element_update_seconds() -> tuple[float, int]:
     # The loop is branch-free (both arms of every select are computed), so any sound state
     # costs the same: the mesh at rest, nodes moving at random (some elements squeezed).
     v = 0.1 * np.random.default_rng(1).standard_normal(x.shape)
+    conn = el.chunked_conn(grid.elements)
     args = (np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
             np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), 1e-7,
-            el.chunked_conn(grid.elements), el.chunked(ref), state, par,
+            conn, el.corner_runs(conn), el.chunked(ref), state, par,
             np.empty(el.N_GEO * el.CHUNK), np.zeros((el.n_chunks(ne), el.N_OUT * el.CHUNK)), ne)
     el.element_update(*args)
     times = []

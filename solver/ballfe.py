@@ -200,6 +200,7 @@ class _Prepared:
     dt0: float  # the largest stable step (s) times tssfac
     kpen: np.ndarray  # (ns,) contact penalty stiffness (N/m/rad)
     conn: np.ndarray  # chunked connectivity
+    runs: np.ndarray  # its corner_runs
     slots: np.ndarray  # node_slots of the connectivity
     ref_chunked: np.ndarray  # chunked reference data
     state0: np.ndarray  # chunked element state of the unstrained ball
@@ -220,6 +221,7 @@ class _KernelInputs:
     ref: np.ndarray
     kpen: np.ndarray
     conn: np.ndarray
+    runs: np.ndarray
     slots: np.ndarray
     ref_chunked: np.ndarray
 
@@ -245,13 +247,13 @@ def _prepared(ball: Ball, mesh: str, opts: FEOptions, w0_m: float) -> _Prepared:
     kpen = opts.penalty_scale * mass[grid.surface] / dt0**2
     cbar, hist = setup.fresh_state(grid.n_elements)
     conn, ref_chunked = el.chunked_conn(grid.elements), el.chunked(ref)
-    slots = el.node_slots(grid.elements, grid.n_nodes)
+    runs, slots = el.corner_runs(conn), el.node_slots(grid.elements, grid.n_nodes)
     inputs = _KernelInputs(par.copy(), mass.copy(), on_axis.copy(), ref.copy(), kpen.copy(),
-                           conn.copy(), slots.copy(), ref_chunked.copy())
-    prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen, conn, slots, ref_chunked,
-                     el.chunked(np.hstack([cbar, hist])), inputs)
-    for arr in (par, x, mass, on_axis, ref, kpen, prep.conn, prep.slots, prep.ref_chunked,
-                prep.state0):
+                           conn.copy(), runs.copy(), slots.copy(), ref_chunked.copy())
+    prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen, conn, runs, slots,
+                     ref_chunked, el.chunked(np.hstack([cbar, hist])), inputs)
+    for arr in (par, x, mass, on_axis, ref, kpen, prep.conn, prep.runs, prep.slots,
+                prep.ref_chunked, prep.state0):
         arr.setflags(write=False)
     return prep
 
@@ -302,6 +304,7 @@ def impact(
         inputs.mass,
         inputs.on_axis,
         inputs.conn,
+        inputs.runs,
         inputs.slots,
         inputs.ref_chunked,
         state,

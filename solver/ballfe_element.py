@@ -138,6 +138,39 @@ def node_slots(conn: np.ndarray, n_nodes: int) -> np.ndarray:
     return slots
 
 
+NO_RUN = 0xFFFFFFFF  # corner_runs' mark of a group whose corner nodes are not consecutive
+_U1 = np.uint32(1)  # unsigned offsets: an unsigned index needs no negative-index fix-up,
+_U2 = np.uint32(2)  # and then LLVM loads the four consecutive nodes as one vector
+_U3 = np.uint32(3)
+
+
+def corner_runs(conn: np.ndarray) -> np.ndarray:
+    """(n_chunks CHUNK / 4, 4) uint32: per group of 4 elements of chunked_conn's conn and
+    corner, the first node if the group's 4 nodes at that corner are consecutive, else NO_RUN.
+
+    ballmesh numbers its structured blocks row by row, so most groups are such runs (80 % of
+    the default mesh's): element_update then gathers them by vector loads.
+    """
+    groups = np.asarray(conn, dtype=np.int64).reshape(-1, 4, 4)  # group, element, corner
+    run = (groups == groups[:, :1, :] + np.arange(4)[None, :, None]).all(axis=1)
+    return np.where(run, groups[:, 0, :], NO_RUN).astype(np.uint32)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _four(a: np.ndarray, start: np.uint32) -> tuple[float, float, float, float]:
+    """a[start ... start + 3], by unsigned indices (corner_runs)."""
+    return a[start], a[start + _U1], a[start + _U2], a[start + _U3]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _put_four(a: np.ndarray, at: int, values: tuple[float, float, float, float]) -> None:
+    """a[at ... at + 3] = values."""
+    a[at] = values[0]
+    a[at + 1] = values[1]
+    a[at + 2] = values[2]
+    a[at + 3] = values[3]
+
+
 def chunked_conn(conn: np.ndarray) -> np.ndarray:
     """(n_chunks CHUNK, 4) uint32 connectivity, padded with element 0's nodes (unsigned: no
     negative-index fix-up on each of the gather's indirect loads)."""
@@ -214,6 +247,7 @@ def element_update(
     vz: np.ndarray,
     dt_prev: float,
     conn: np.ndarray,
+    runs: np.ndarray,
     ref: np.ndarray,
     state: np.ndarray,
     par: np.ndarray,
@@ -226,7 +260,8 @@ def element_update(
     Struct-of-arrays so that the loop vectorises (no call, no branch that leaves it, no
     reduction): xr, xz, vr, vz (nn,) coordinates x^n (m) and velocities v^(n-1/2) (m/s);
     dt_prev the step that led to x^n (s), 0 at the start. Elements come in nc chunks of
-    CHUNK (see chunked; the last padded with copies of element 0): conn (nc CHUNK, 4) uint32;
+    CHUNK (see chunked; the last padded with copies of element 0): conn (nc CHUNK, 4) uint32
+    and its corner_runs runs;
     ref (nc, N_REF CHUNK); state (nc, N_STATE CHUNK) the previous Cbar and Maxwell arm strain
     h (-), updated in place; geo (N_GEO CHUNK,) scratch; out (nc, N_OUT CHUNK) overwritten
     but for its O_ZERO row, row k of a chunk at k CHUNK (O_*). element_scatter gathers the
@@ -261,27 +296,29 @@ def element_update(
     # keep it from proving its stores do not alias them.
     for ch in range(state.shape[0]):
         base = ch * CHUNK
-        for j in range(CHUNK):
-            n0 = conn[base + j, 0]
-            n1 = conn[base + j, 1]
-            n2 = conn[base + j, 2]
-            n3 = conn[base + j, 3]
-            geo[0 * CHUNK + j] = xr[n0]
-            geo[1 * CHUNK + j] = xr[n1]
-            geo[2 * CHUNK + j] = xr[n2]
-            geo[3 * CHUNK + j] = xr[n3]
-            geo[4 * CHUNK + j] = xz[n0]
-            geo[5 * CHUNK + j] = xz[n1]
-            geo[6 * CHUNK + j] = xz[n2]
-            geo[7 * CHUNK + j] = xz[n3]
-            geo[8 * CHUNK + j] = vr[n0]
-            geo[9 * CHUNK + j] = vr[n1]
-            geo[10 * CHUNK + j] = vr[n2]
-            geo[11 * CHUNK + j] = vr[n3]
-            geo[12 * CHUNK + j] = vz[n0]
-            geo[13 * CHUNK + j] = vz[n1]
-            geo[14 * CHUNK + j] = vz[n2]
-            geo[15 * CHUNK + j] = vz[n3]
+        # By groups of 4 elements and corner: a run of consecutive nodes (corner_runs) is
+        # four vector loads and stores (the loads first, so that LLVM need not move a load
+        # past a store to pair them); else 16 indirect scalar loads.
+        for g in range(CHUNK // 4):
+            for c in range(4):
+                start = runs[base // 4 + g, c]
+                col = c * CHUNK + 4 * g
+                if start != NO_RUN:
+                    rs = _four(xr, start)
+                    zs = _four(xz, start)
+                    vrs = _four(vr, start)
+                    vzs = _four(vz, start)
+                    _put_four(geo, col, rs)
+                    _put_four(geo, col + 4 * CHUNK, zs)
+                    _put_four(geo, col + 8 * CHUNK, vrs)
+                    _put_four(geo, col + 12 * CHUNK, vzs)
+                else:
+                    for t in range(4):
+                        n = conn[base + 4 * g + t, c]
+                        geo[col + t] = xr[n]
+                        geo[col + 4 * CHUNK + t] = xz[n]
+                        geo[col + 8 * CHUNK + t] = vr[n]
+                        geo[col + 12 * CHUNK + t] = vz[n]
         rf = ref[ch]
         st = state[ch]
         o = out[ch]
@@ -558,7 +595,7 @@ def element_forces(
     conn_c = chunked_conn(conn)
     element_update(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
                    np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), dt_prev,
-                   conn_c, ref_c, state, par, np.empty(N_GEO * CHUNK), out, ne)
+                   conn_c, corner_runs(conn_c), ref_c, state, par, np.empty(N_GEO * CHUNK), out, ne)
     nn = x.shape[0]
     ft = np.empty((2, nn))
     bad, dt_min, visc = element_scatter(ne, node_slots(conn, nn), out, ft)

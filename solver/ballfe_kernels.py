@@ -207,6 +207,7 @@ def run_impact(
     mass: np.ndarray,
     on_axis: np.ndarray,
     conn: np.ndarray,
+    runs: np.ndarray,
     slots: np.ndarray,
     ref: np.ndarray,
     state: np.ndarray,
@@ -232,7 +233,7 @@ def run_impact(
 
     x, v: (nn, 2) start coordinates (m) and velocities (m/s); at the end x^n and v^n.
     mass: (nn,) kg/rad; on_axis: (nn,) bool, r fixed there. conn, ref, state, par, geo,
-    out: as element_update (chunked, ballfe_element.chunked), n_elements of them real;
+    out, runs: as element_update (chunked, ballfe_element.chunked), n_elements of them real;
     slots: ballfe_element.node_slots of the connectivity, for element_scatter.
     surf: (ns,) int32 surface nodes; kpen: (ns,) penalty stiffness (N/m/rad). omega, zeta,
     phi, q, qd: (nm,) target modes (target.ModalTarget); q, qd hold the state at the end.
@@ -303,7 +304,7 @@ def run_impact(
     e_contact = 0.0
     while True:
         prev_hg, prev_q = new_hg, new_q
-        new_hg, new_q, old_hg, old_q = element_update(xr, xz, vr, vz, dt_prev, conn, ref,
+        new_hg, new_q, old_hg, old_q = element_update(xr, xz, vr, vz, dt_prev, conn, runs, ref,
                                                       state, par, geo, out, n_elements)
         bad, dt_stable, visc = element_scatter(n_elements, slots, out, f)
         if bad >= 0:

@@ -280,7 +280,7 @@ def test_repeated_impacts_share_set_up_the_kernel_leaves_alone() -> None:
     assert second.final_velocity_m_s == first.final_velocity_m_s
     assert np.array_equal(second.force_N, first.force_N)
     prep = _prepared(TRADITIONAL, "coarse", _DEFAULT_OPTIONS, 0.0)
-    for name in ("par", "mass", "on_axis", "ref", "kpen", "conn", "slots",
+    for name in ("par", "mass", "on_axis", "ref", "kpen", "conn", "runs", "slots",
                  "ref_chunked"):
         assert np.array_equal(getattr(prep.kernel_inputs, name), getattr(prep, name)), name
 
@@ -313,3 +313,28 @@ def test_node_slots_refuse_a_node_in_too_many_elements() -> None:
     fan = np.array([[0, k, k + 5, k % 5 + 1] for k in range(1, 6)])
     with pytest.raises(ValueError, match="belongs to 5 elements"):
         el.node_slots(fan, 11)
+
+
+def test_gather_by_runs_is_the_indirect_gather() -> None:
+    # element_update gathers a group of 4 elements' corner nodes by vector loads when
+    # corner_runs says they are consecutive, else by indirect loads: both paths must give
+    # the same element update to the bit. Random node velocities (some elements squeezed)
+    # on the default mesh, whose groups are ~80 % runs; all groups NO_RUN is the reference.
+    mesh, par, x, ref = setup.mesh_at_rest(TRADITIONAL, "default", FEOptions())
+    ne = mesh.n_elements
+    conn = el.chunked_conn(mesh.elements)
+    runs = el.corner_runs(conn)
+    assert 0 < np.count_nonzero(runs != el.NO_RUN) < runs.size
+    v = 0.1 * np.random.default_rng(2).standard_normal(x.shape)
+    results = []
+    for r in (runs, np.full_like(runs, el.NO_RUN)):
+        state = el.chunked(np.hstack(setup.fresh_state(ne)))
+        out = np.zeros((el.n_chunks(ne), el.N_OUT * el.CHUNK))
+        powers = el.element_update(
+            np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
+            np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), 1e-7, conn, r,
+            el.chunked(ref), state, par, np.empty(el.N_GEO * el.CHUNK), out, ne)
+        results.append((powers, state, out))
+    assert results[0][0] == results[1][0]
+    assert np.array_equal(results[0][1], results[1][1])
+    assert np.array_equal(results[0][2], results[1][2])
