@@ -108,29 +108,33 @@ def _constant(node: ast.AST) -> bool:
     return False
 
 
-def _flops(fn, helpers: dict[str, int] | None = None) -> int:  # noqa: ANN001
-    """Arithmetic in fn's innermost loop: + - * / and sqrt as 1 each, helpers at their count.
+def _flops(fn, helpers: dict[str, int] | None = None, loop_var: str | None = None) -> int:  # noqa: ANN001
+    """Arithmetic in fn: + - * / and sqrt as 1 each, helpers at their count.
 
-    Index arithmetic (inside subscripts), arithmetic the compiler folds (on constants alone)
-    and comparisons are not counted; both arms of a conditional expression are (the vector
-    code computes both and selects).
+    With loop_var, only in fn's `for loop_var in ...` loops (the element loop's passes over
+    a chunk, `for j`, and not the gather's index loops), else in the whole body. Index
+    arithmetic (inside subscripts), arithmetic the compiler folds (on constants alone) and
+    comparisons are not counted; both arms of a conditional expression are (the vector code
+    computes both and selects).
     """
     tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
-    loops = [n for n in ast.walk(tree) if isinstance(n, ast.For)]
-    body = loops[-1] if loops else tree  # the element loop is the last `for` in the source
-    in_index = {id(n) for s in ast.walk(body) if isinstance(s, ast.Subscript)
-                for n in ast.walk(s.slice)}
+    bodies = [tree] if loop_var is None else [
+        n for n in ast.walk(tree) if isinstance(n, ast.For)
+        and isinstance(n.target, ast.Name) and n.target.id == loop_var]
     count = 0
-    for node in ast.walk(body):
-        if id(node) in in_index or _constant(node):
-            continue
-        if isinstance(node, ast.BinOp | ast.AugAssign) and isinstance(
-                node.op, ast.Add | ast.Sub | ast.Mult | ast.Div):
-            count += 1
-        elif isinstance(node, ast.Call):
-            name = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(
-                node.func, "id", "")
-            count += 1 if name == "sqrt" else (helpers or {}).get(name, 0)
+    for body in bodies:
+        in_index = {id(n) for s in ast.walk(body) if isinstance(s, ast.Subscript)
+                    for n in ast.walk(s.slice)}
+        for node in ast.walk(body):
+            if id(node) in in_index or _constant(node):
+                continue
+            if isinstance(node, ast.BinOp | ast.AugAssign) and isinstance(
+                    node.op, ast.Add | ast.Sub | ast.Mult | ast.Div):
+                count += 1
+            elif isinstance(node, ast.Call):
+                name = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(
+                    node.func, "id", "")
+                count += 1 if name == "sqrt" else (helpers or {}).get(name, 0)
     return count
 
 
@@ -142,7 +146,7 @@ def element_flops() -> int:
     # log_and_iso and the Maxwell helpers are inlined: count their straight-line bodies.
     helpers = {f.__name__: _flops(f.py_func) for f in (
         el.log_and_iso, ve.maxwell_update, ve.maxwell_dissipation_rate)}
-    return _flops(el.element_update.py_func, helpers)
+    return _flops(el.element_update.py_func, helpers, loop_var="j")
 
 
 def element_update_seconds() -> tuple[float, int]:
