@@ -206,7 +206,7 @@ class _Prepared:
     state0: np.ndarray  # chunked element state of the unstrained ball
     # Writable copies of the kernels' inputs that they only read, handed to run_impact and
     # stored_energy alone: the kernels were compiled for writable arrays (a read-only one
-    # would compile them a second time), and one copy here saves seven an impact.
+    # would compile them a second time), and one copy here saves nine an impact.
     # impact()'s post-processing reads the read-only fields above.
     kernel_inputs: _KernelInputs
 

@@ -129,7 +129,8 @@ def node_slots(conn: np.ndarray, n_nodes: int) -> np.ndarray:
     order = np.lexsort((elem, node))
     counts = np.bincount(node, minlength=n_nodes)
     if counts.max() > MAX_VALENCE:
-        raise ValueError(f"a node belongs to {counts.max()} elements, at most {MAX_VALENCE}")
+        raise ValueError(f"a node appears {counts.max()} times in the connectivity, at most "
+                         f"{MAX_VALENCE}")
     first = np.concatenate([[0], np.cumsum(counts)[:-1]])
     rank = np.arange(4 * ne) - first[node[order]]
     slots = np.full((2, n_nodes, MAX_VALENCE), O_ZERO * CHUNK, dtype=np.uint32)
@@ -519,11 +520,12 @@ def element_update(
     return new_hg, new_q, old_hg, old_q
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=False)
 def node_sums(slots: np.ndarray, flat: np.ndarray, f: np.ndarray) -> None:
     """f[k, a] = the sum of flat over node a's slots[k, a] (node_slots), k = r, z (N/rad)."""
-    # No fastmath: the sums stay in element order, as a scatter of += in element order
-    # adds them (a slot at O_ZERO adds an exact 0).
+    # No fastmath, and said so: numba passes an unset flag down from the caller (the
+    # fastmath element_scatter), which would let LLVM reassociate these sums. In element
+    # order they are what a scatter of += in element order adds (an O_ZERO slot adds 0).
     for k in range(2):
         for a in range(slots.shape[1]):
             f[k, a] = ((flat[slots[k, a, 0]] + flat[slots[k, a, 1]]) + flat[slots[k, a, 2]]) \

@@ -311,7 +311,7 @@ def test_node_major_scatter_is_the_element_order_sum() -> None:
 def test_node_slots_refuse_a_node_in_too_many_elements() -> None:
     # Five quads around one node (a mesh ballmesh never makes) do not fit MAX_VALENCE = 4.
     fan = np.array([[0, k, k + 5, k % 5 + 1] for k in range(1, 6)])
-    with pytest.raises(ValueError, match="belongs to 5 elements"):
+    with pytest.raises(ValueError, match="appears 5 times"):
         el.node_slots(fan, 11)
 
 
@@ -320,21 +320,23 @@ def test_gather_by_runs_is_the_indirect_gather() -> None:
     # corner_runs says they are consecutive, else by indirect loads: both paths must give
     # the same element update to the bit. Random node velocities (some elements squeezed)
     # on the default mesh, whose groups are ~80 % runs; all groups NO_RUN is the reference.
+    # The meshes' element counts are multiples of 4; one element fewer puts real elements and
+    # padding in one group (decided NO_RUN by its node numbers), which must agree too.
     mesh, par, x, ref = setup.mesh_at_rest(TRADITIONAL, "default", FEOptions())
-    ne = mesh.n_elements
-    conn = el.chunked_conn(mesh.elements)
-    runs = el.corner_runs(conn)
-    assert 0 < np.count_nonzero(runs != el.NO_RUN) < runs.size
     v = 0.1 * np.random.default_rng(2).standard_normal(x.shape)
-    results = []
-    for r in (runs, np.full_like(runs, el.NO_RUN)):
-        state = el.chunked(np.hstack(setup.fresh_state(ne)))
-        out = np.zeros((el.n_chunks(ne), el.N_OUT * el.CHUNK))
-        powers = el.element_update(
-            np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
-            np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), 1e-7, conn, r,
-            el.chunked(ref), state, par, np.empty(el.N_GEO * el.CHUNK), out, ne)
-        results.append((powers, state, out))
-    assert results[0][0] == results[1][0]
-    assert np.array_equal(results[0][1], results[1][1])
-    assert np.array_equal(results[0][2], results[1][2])
+    for ne in (mesh.n_elements, mesh.n_elements - 1):
+        conn = el.chunked_conn(mesh.elements[:ne])
+        runs = el.corner_runs(conn)
+        assert 0 < np.count_nonzero(runs != el.NO_RUN) < runs.size
+        results = []
+        for r in (runs, np.full_like(runs, el.NO_RUN)):
+            state = el.chunked(np.hstack(setup.fresh_state(ne)))
+            out = np.zeros((el.n_chunks(ne), el.N_OUT * el.CHUNK))
+            powers = el.element_update(
+                np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]),
+                np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1]), 1e-7, conn, r,
+                el.chunked(ref[:ne]), state, par, np.empty(el.N_GEO * el.CHUNK), out, ne)
+            results.append((powers, state, out))
+        assert results[0][0] == results[1][0]
+        assert np.array_equal(results[0][1], results[1][1])
+        assert np.array_equal(results[0][2], results[1][2])
