@@ -131,9 +131,10 @@ class SensorBank:
         self._min_period = int(self.clock[:, sk.CL_PERIOD].min())
         self._out: np.ndarray = np.empty((self.chan.shape[0], 0))
         self._build_frames()
-        self._framed = [(i, sen) for i, sen in enumerate(self.sensors) if sen.framed]
         self.counts_now: list[int] = []  # this chunk's samples per sensor
-        self._summary = np.zeros(2, dtype=np.int64)  # earliest next sample, furthest cursor
+        # what the kernel reports back (sample_chunk: the per-sensor blocks, the earliest
+        # next sample, the furthest cursor, the frames made), read in one tolist()
+        self._report = np.zeros(sk.N_REPORT * len(self.sensors) + 3, dtype=np.int64)
         self._min_next, self._max_cursor = 0, 0
         self._max_channels = int(self.clock[:, sk.CL_CHANNELS].max())
         self._ready = True
@@ -174,6 +175,9 @@ class SensorBank:
         self._words = np.empty((len(self.sensors), most), dtype=np.int64)  # the kernel's
         self.words = self._words.view(np.uint64)  # the same bits, bit 63 not a sign
         self.ready = np.empty((len(self.sensors), most), dtype=np.int64)
+        # the frames again, a row each (sampling_kernel.FL_*), as unsigned: a word's bits
+        self._flat = np.empty((len(self.sensors) * most, sk.N_FLAT), dtype=np.int64)
+        self.flat = self._flat.view(np.uint64)
 
     def _draw_noise(self, most: int) -> None:
         """Refill the streams: each its unread rest, then fresh normals, to one width with
@@ -205,42 +209,45 @@ class SensorBank:
             self._draw_noise(most)
         err = sk.sample_chunk(chunk.drive.rows, chunk.pitcher.rows, chunk.drive.t_ns,
                               int(chunk.t0_ns), self.chan, self.values, self.filt, self.state,
-                              self.clock, self.noise, self.counts, self.out, self._summary,
+                              self.clock, self.noise, self.counts, self.out, self._report,
                               self.frame, self.slots, self.plan, self.held, self._words,
-                              self.ready)
+                              self.ready, self._flat)
         if err:  # as the encoder raises (a value within its DBC range never does this)
             raise OverflowError(f"{self.plan_names[err - 1]}: raw value out of its bits")
-        self.counts_now = self.counts.tolist()
-        self.frames_now = nows = self.frame[:, sk.FR_FRAMES].tolist()
-        self.seqs = self.frame[:, sk.FR_SEQ_NEXT].tolist()
-        self.firsts = self.clock[:, sk.CL_FIRST].tolist()
-        self._min_next, self._max_cursor = self._summary.tolist()
-        most = max(nows)
-        if most:
-            self._send_framed(nows, most)
+        report, n = self._report.tolist(), len(self.sensors)
+        self.counts_now = report[:n]
+        self.frames_now = report[n:2 * n]
+        self.seqs = report[2 * n:3 * n]
+        self.firsts = report[3 * n:4 * n]
+        self._min_next, self._max_cursor, rows = report[4 * n:]
+        if rows:
+            self._send_framed(rows)
 
-    def _send_framed(self, nows: list[int], most: int) -> None:
-        """Queue the frames the kernel made of this chunk's samples, every framed sensor's
-        at once (each in its own outbox order: a frame's place in the bus order is its
-        time, identifier and device, whichever sensor is queued first): Device.send_data
-        of each frame word (the payload as a little-endian integer) at its ready time,
-        written out in one loop (~2700 frames a simulated second)."""
-        words, ready = self.words[:, :most].tolist(), self.ready[:, :most].tolist()
-        seqs, push, frame = self.seqs, heapq.heappush, data_frame
-        for i, sen in self._framed:
-            n = nows[i]
-            if n:
-                codec = sen._codec
-                codec.seq = seqs[i]  # the kernel counted the frames on
-                box, index, count = sen._outbox, sen._index, sen._count
-                fid, dlc, bit_ns = sen._frame_format
-                for word, t in zip(words[i][:n] if n < most else words[i],
-                                   ready[i][:n] if n < most else ready[i], strict=True):
-                    t += bit_ns  # as Codec.message
-                    push(box, (t, fid, index, count,
-                               frame(t * 1e-9, fid, dlc, word.to_bytes(dlc, "little"))))
-                    count += 1
-                sen._count = count
+    def _send_framed(self, rows: int) -> None:
+        """Queue the frames the kernel made of this chunk's samples (its first `rows` rows
+        of flat, sensor after sensor), every framed sensor's at once (each in its own
+        outbox order: a frame's place in the bus order is its time, identifier and device,
+        whichever sensor is queued first): Device.send_data of each frame word (the payload
+        as a little-endian integer) at its ready time, written out in one loop (~2700
+        frames a simulated second)."""
+        flat = self.flat[:rows].tolist()
+        nows, seqs, sensors = self.frames_now, self.seqs, self.sensors
+        push, frame = heapq.heappush, data_frame
+        start = 0
+        while start < rows:
+            i = flat[start][0]
+            stop = start + nows[i]
+            sen = sensors[i]
+            sen._codec.seq = seqs[i]  # the kernel counted the frames on
+            box, index, count = sen._outbox, sen._index, sen._count
+            fid, dlc, bit_ns = sen._frame_format
+            for _, word, t in flat[start:stop] if start or stop < rows else flat:
+                t += bit_ns  # as Codec.message
+                push(box, (t, fid, index, count,
+                           frame(t * 1e-9, fid, dlc, word.to_bytes(dlc, "little"))))
+                count += 1
+            sen._count = count
+            start = stop
 
 
 class SampledSensor(Device):

@@ -43,6 +43,10 @@ N_FRAME = 10
 # signal's DBC range, and the plan rows of the value signal and of its saturation flag
 SL_ROW, SL_SAMPLE, SL_LO, SL_HI, SL_VALUE, SL_SAT = range(6)
 N_SLOT = 6
+# flat[r]: one frame made here: its sensor, its word (int64 bits) and its ready time (ns)
+FL_SENSOR, FL_WORD, FL_READY = range(3)
+N_FLAT = 3
+N_REPORT = 4  # per-sensor blocks of sample_chunk's report (see there)
 # plan[p]: how a signal's value becomes its bits (plc.packing.SignalPlan; exact in float64)
 PL_KIND, PL_SCALE, PL_OFFSET, PL_START, PL_MASK, PL_RAW_LO, PL_RAW_HI = range(7)
 N_PLAN = 7
@@ -150,9 +154,9 @@ def frame_samples(s: int, m: int, out: np.ndarray, clock: np.ndarray, frame: np.
 def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
                  chan: np.ndarray, values: np.ndarray, filt: np.ndarray, state: np.ndarray,
                  clock: np.ndarray, noise: np.ndarray, counts: np.ndarray,
-                 out: np.ndarray, summary: np.ndarray, frame: np.ndarray, slots: np.ndarray,
+                 out: np.ndarray, report: np.ndarray, frame: np.ndarray, slots: np.ndarray,
                  plan: np.ndarray, held: np.ndarray, words: np.ndarray,
-                 ready: np.ndarray) -> int:
+                 ready: np.ndarray, flat: np.ndarray) -> int:
     """Condition every channel over the chunk, take the samples that fall in it and make
     the frames of the sensors framed here: 0, or frame_samples' error (the bank is then
     left half-way through the chunk: the caller fails).
@@ -169,10 +173,14 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
     the sensor's next standard normals from noise (S, L) (its generator's stream: for a
     sensor of C channels and m samples, the next C m of them, channel after channel, as
     one draw of shape (C, m) would give). The caller keeps C m of them ahead of the cursor.
-    summary (2,) int64: the earliest next sample time and the furthest noise cursor, after.
     frame (S, N_FRAME) int64, slots (T, N_SLOT), plan (P, N_PLAN), held (C, >= FR_PER - 1),
     words and ready (S, >= out's width) int64: frame_samples', for each sensor with
-    frame[s, FR_PER] > 0.
+    frame[s, FR_PER] > 0; their frames also go to flat (>= S x out's width, N_FLAT) int64,
+    sensor after sensor, a row a frame (FL_SENSOR, FL_WORD, FL_READY).
+    report (N_REPORT S + 3,) int64, what the caller reads back in one piece: each sensor's
+    counts, frame[:, FR_FRAMES], frame[:, FR_SEQ_NEXT] and clock[:, CL_FIRST] after (a
+    block of S each), then the earliest next sample time, the furthest noise cursor and
+    the number of rows in flat.
     """
     n = t.shape[0]
     last = t[n - 1]
@@ -229,15 +237,30 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
             err = frame_samples(s, counts[s], out, clock, frame, slots, plan, held, words, ready)
             if err:
                 return err
-    summary[0] = clock[0, CL_NEXT] + counts[0] * clock[0, CL_PERIOD]
-    summary[1] = 0
-    for s in range(clock.shape[0]):
+    n_s = clock.shape[0]
+    earliest = clock[0, CL_NEXT] + counts[0] * clock[0, CL_PERIOD]
+    furthest = 0
+    rows = 0
+    for s in range(n_s):
         m = counts[s]
         clock[s, CL_CURSOR] += clock[s, CL_CHANNELS] * m
         clock[s, CL_FIRST] = clock[s, CL_NEXT]
         clock[s, CL_NEXT] += m * clock[s, CL_PERIOD]
         clock[s, CL_T_PREV] = last
         clock[s, CL_STARTED] = 1
-        summary[0] = min(summary[0], clock[s, CL_NEXT])
-        summary[1] = max(summary[1], clock[s, CL_CURSOR])
+        earliest = min(earliest, clock[s, CL_NEXT])
+        furthest = max(furthest, clock[s, CL_CURSOR])
+        report[s] = m
+        report[n_s + s] = frame[s, FR_FRAMES]
+        report[2 * n_s + s] = frame[s, FR_SEQ_NEXT]
+        report[3 * n_s + s] = clock[s, CL_FIRST]
+        if frame[s, FR_PER] > 0:
+            for f in range(frame[s, FR_FRAMES]):
+                flat[rows, FL_SENSOR] = s
+                flat[rows, FL_WORD] = words[s, f]
+                flat[rows, FL_READY] = ready[s, f]
+                rows += 1
+    report[N_REPORT * n_s] = earliest
+    report[N_REPORT * n_s + 1] = furthest
+    report[N_REPORT * n_s + 2] = rows
     return 0

@@ -47,10 +47,14 @@ class Contact:
 
 def find_contact(plant: Plant, chunk: PlantChunk, impact_rad: float) -> Contact | None:
     """The first ball-bat contact inside this chunk of the plant's motion, if any."""
-    # the newest pitched ball the bat has not met yet (most steps there is none)
-    flight = next((f for f in reversed(plant.flights)
-                   if f.kind == "pitch" and math.isinf(f.until_ns)), None)
-    if flight is None or chunk.drive.t_ns.size == 0:
+    # the newest pitched ball the bat has not met yet (most steps there is none): a plain
+    # loop, run every step, costs a third of next() over a generator
+    for flight in reversed(plant.flights):
+        if flight.kind == "pitch" and math.isinf(flight.until_ns):
+            break
+    else:
+        return None
+    if chunk.drive.t_ns.size == 0:
         return None
     t = chunk.drive.t_ns.astype(float)
     phi = chunk.drive.col(k.C_TH) - impact_rad

@@ -21,14 +21,11 @@ from solver.inertia import mass_properties
 from ..config.devices import CurtainSpec, GateSpec
 from ..config.machine import MachineConfig
 from ..config.pitch import RPM
-from . import drive_kernel as dk
-from . import pitcher_kernel as pk
-from .drive import Drive, DriveChunk, zero_torque
+from .drive import Drive, DriveChunk
 from .flight import Trajectory, fly
 from .pitcher import Pitcher, PitcherChunk
 from .plant_kernel import advance_quiet
 from .positioner import Positioner
-from .substeps import step_offsets
 
 
 @dataclass
@@ -159,19 +156,17 @@ class Plant:
         """Drive.advance_to and Pitcher.advance_to of n sub-steps when both are quiet, in one
         kernel call (plant_kernel.advance_quiet: the same kernels on the same arrays)."""
         d, w, dt_ns = self.drive, self.pitcher, self.dt_ns
-        times = self.t_ns + step_offsets(n, dt_ns)  # the same times: the chunks share them
-        rows, wrows = np.empty((n, dk.N_TRACE)), np.empty((n, pk.N_TRACE))
         onto, contact = d.stop_scratch(n), d._contact
         w1, w2 = w.w_set
-        d.spool, n_far, n_home, far, home = advance_quiet(
-            d.y, d.p, d._dt_s, d.spool, d.target, d._rate, zero_torque(n), d.p_set, rows,
-            self._stroke_m, contact["far"], contact["home"], onto,
-            w.y, w.p, w1, w2, w.enable, wrows)
+        d.spool, n_far, n_home, far, home, times, rows, wrows = advance_quiet(
+            d.y, d.p, d._dt_s, d.spool, d.target, d._rate, d.p_set, self._stroke_m,
+            contact["far"], contact["home"], onto, w.y, w.p, w1, w2, w.enable, self.t_ns,
+            dt_ns, n)
         if far is not contact["far"] or home is not contact["home"]:
             contact["far"], contact["home"] = far, home
         d.t_ns += n * dt_ns
         w.t_ns += n * dt_ns
-        drive = DriveChunk(times, rows)
+        drive = DriveChunk(times, rows)  # the chunks share the times, as the parts' do
         if n_far + n_home:
             d.stop_faults(drive, onto, n_far, n_home)
         return drive, PitcherChunk(times, wrows)

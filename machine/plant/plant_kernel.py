@@ -19,16 +19,23 @@ from . import pitcher_kernel as pk
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def advance_quiet(y: np.ndarray, p: np.ndarray, dt: float, spool: float, target: float,
-                  rate: float, t_ext: np.ndarray, p_set: float, rows: np.ndarray,
-                  stroke: float, far: bool, home: bool, onto: np.ndarray,
-                  wy: np.ndarray, wp: np.ndarray, w1_set: float, w2_set: float, enable: bool,
-                  wrows: np.ndarray) -> tuple[float, int, int, bool, bool]:
-    """drive_kernel.advance over len(t_ext) sub-steps of dt (s) into rows, then
-    drive_kernel.stop_arrivals of those rows (stroke m, far/home contacts before, arrivals
-    into onto), then pitcher_kernel.advance of the wheels (state wy, parameters wp, no
-    ball) over as many sub-steps into wrows. Returns the final spool position and what
-    stop_arrivals returns (n_far, n_home, far, home)."""
-    s = dk.advance(y, p, dt, spool, target, rate, t_ext, p_set, rows)
+                  rate: float, p_set: float, stroke: float, far: bool, home: bool,
+                  onto: np.ndarray, wy: np.ndarray, wp: np.ndarray, w1_set: float,
+                  w2_set: float, enable: bool, t0_ns: int, dt_ns: int, n: int
+                  ) -> tuple[float, int, int, bool, bool, np.ndarray, np.ndarray, np.ndarray]:
+    """drive_kernel.advance over n sub-steps of dt (s, dt_ns ns) without external torque,
+    then drive_kernel.stop_arrivals of its trace (stroke m, far/home contacts before,
+    arrivals into onto), then pitcher_kernel.advance of the wheels (state wy, parameters
+    wp, no ball) over as many sub-steps. Returns the final spool position, what
+    stop_arrivals returns (n_far, n_home, far, home), the sub-steps' end times (ns after
+    t0_ns, int64) and the drive's and the wheels' traces: made here, a numpy call each
+    fewer a millisecond than made by the caller."""
+    times = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        times[i] = t0_ns + (i + 1) * dt_ns  # substeps.step_offsets, added to t0_ns
+    rows = np.empty((n, dk.N_TRACE))
+    wrows = np.empty((n, pk.N_TRACE))
+    s = dk.advance(y, p, dt, spool, target, rate, np.zeros(n), p_set, rows)
     n_far, n_home, far, home = dk.stop_arrivals(rows, stroke, far, home, onto)
-    pk.advance(wy, wp, dt, t_ext.shape[0], w1_set, w2_set, enable, False, wrows)
-    return s, n_far, n_home, far, home
+    pk.advance(wy, wp, dt, n, w1_set, w2_set, enable, False, wrows)
+    return s, n_far, n_home, far, home, times, rows, wrows
