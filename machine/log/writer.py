@@ -371,22 +371,24 @@ class SessionLog:
     def bat_state(self, t_ns: int, angle_rad: float, omega_rad_s: float,
                   torque_nm: float) -> None:
         """The bat's joint as `foxglove.JointStates` (position rad, velocity rad/s, effort N.m)."""
-        joint: dict[str, Any] = {"name": lt.BAT_JOINT_NAME}
-        for key, value in (("position", angle_rad), ("velocity", omega_rad_s),
-                           ("effort", torque_nm)):
-            if math.isfinite(value):
-                joint[key] = float(value)
         cid = self._channels.get(lt.BAT_JOINT)
         if cid is None or type(t_ns) is not int:
+            joint: dict[str, Any] = {"name": lt.BAT_JOINT_NAME}
+            for key, value in (("position", angle_rad), ("velocity", omega_rad_s),
+                               ("effort", torque_nm)):
+                if math.isfinite(value):
+                    joint[key] = float(value)
             self._json(lt.BAT_JOINT, lt.JOINT_STATES_JSONSCHEMA, t_ns, {"joints": [joint]},
                        lt.JOINT_UNITS)
             return
-        # 250 a second: what _json gives (json.dumps writes floats as repr), without its
-        # generic walk through the message
-        data = [_JOINT % divmod(self.start_ns + t_ns, NS_PER_S)]
-        data += [b',"%s":%s' % (key.encode(), repr(v).encode()) for key, v in joint.items()
-                 if key != "name"]
-        self._add(cid, self.start_ns + t_ns, b"".join(data) + b"}]}", 0)
+        # 250 a second: what _json gives (json.dumps writes floats as repr; bytes' %a is
+        # ascii(repr), the same for a float), without its generic walk through the message
+        data = _JOINT % divmod(self.start_ns + t_ns, NS_PER_S)
+        for field, value in ((b',"position":%a', angle_rad), (b',"velocity":%a', omega_rad_s),
+                             (b',"effort":%a', torque_nm)):
+            if math.isfinite(value):
+                data += field % float(value)
+        self._add(cid, self.start_ns + t_ns, data + b"}]}", 0)
         self.last_t_ns = max(self.last_t_ns, t_ns)
 
     def robot_description(self, urdf: bytes, t_ns: int = 0) -> None:
