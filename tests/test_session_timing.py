@@ -72,3 +72,24 @@ def test_correction_reduces_the_timing_error_over_a_session() -> None:
     assert errors[0] == pytest.approx(3.0, abs=0.8)  # 2 ms + ~1 ms, and the jitter
     late = [abs(e) for e in errors[-3:]]
     assert max(late) < abs(errors[0]) and sum(late) / 3 < 0.8
+
+
+def test_a_session_keeps_its_collector_settings_to_itself() -> None:
+    # Inside, the young generation is GEN0_OBJECTS and what existed at entry is frozen;
+    # after close, the collector's thresholds and freeze count are the caller's again.
+    import gc
+
+    from machine.session.session import GEN0_OBJECTS
+
+    before = gc.get_threshold()
+    frozen = gc.get_freeze_count()
+    if frozen or not gc.isenabled():  # a session then leaves the collector alone, by design
+        pytest.skip("another owner has frozen or disabled the collector in this process")
+    machine = load_machine().ideal()
+    cfg = plc_config(calibrate(machine, BAT), machine, BAT)
+    with Session(machine, BAT, BALL, cfg, seed=0):
+        assert gc.get_threshold()[0] == max(GEN0_OBJECTS, before[0])
+        assert gc.get_threshold()[1:] == before[1:]
+        assert gc.get_freeze_count() > frozen
+    assert gc.get_threshold() == before
+    assert gc.get_freeze_count() == frozen

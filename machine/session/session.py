@@ -169,6 +169,7 @@ class Session:
         self._pending: list[tuple[int, can.Message, str]] = []
         self._closed = False
         self._frozen = False  # gc.freeze() done by __enter__, undone by close()
+        self._thresholds: tuple[int, ...] | None = None  # the collector's, restored at close
 
     # --------------------------------------------------------------- stepping
     def step(self) -> None:
@@ -336,6 +337,9 @@ class Session:
                 if self._frozen:
                     self._frozen = False
                     gc.unfreeze()
+                if self._thresholds is not None:
+                    gc.set_threshold(*self._thresholds)
+                    self._thresholds = None
 
     def __enter__(self) -> Session:
         # What lives now (imports, the DBC, the plant, the program) lives as long as the
@@ -345,6 +349,11 @@ class Session:
         if gc.get_freeze_count() == 0 and gc.isenabled():
             gc.freeze()
             self._frozen = True
+            # A young generation of GEN0_OBJECTS, not 700: a step's frames and messages
+            # (short-lived, rarely in cycles) then trigger a tenth as many collections,
+            # ~3 % of a lockstep step's CPU; the session's garbage stays that small.
+            self._thresholds = gc.get_threshold()
+            gc.set_threshold(max(GEN0_OBJECTS, self._thresholds[0]), *self._thresholds[1:])
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -352,6 +361,7 @@ class Session:
 
 
 _time = itemgetter(0)  # a pending frame's time (ns)
+GEN0_OBJECTS = 10_000  # the collector's young generation during a session (see __enter__)
 
 
 def _drained(bus: can.BusABC) -> list[can.Message]:
