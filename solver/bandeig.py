@@ -31,25 +31,40 @@ RESIDUAL = 64.0
 _START_SEED = 14  # the fixed start of inverse iteration: the same pencil, the same vectors
 
 
-def lower_band(a: np.ndarray, kd: int) -> np.ndarray:
-    """(n, kd + 1) lower band of symmetric a: band[j, d] = a[j + d, j] (0 past the end)."""
-    n = a.shape[0]
+def lower_band(a: np.ndarray, kd: int, dofs: np.ndarray | None = None) -> np.ndarray:
+    """(n, kd + 1) lower band of symmetric a: band[j, d] = a[j + d, j] (0 past the end); of
+    a[dofs][:, dofs] if dofs (n,) is given (gathered, the block not formed)."""
+    if dofs is None:
+        dofs = np.arange(a.shape[0])
+    n = len(dofs)
     band = np.zeros((n, kd + 1))
     for d in range(kd + 1):
-        band[: n - d, d] = np.diagonal(a, -d)
+        band[: n - d, d] = a[dofs[d:], dofs[: n - d]]
     return band
 
 
-def lowest_eigenpairs(k: np.ndarray, m: np.ndarray,
-                      count: int) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest `count` eigenvalues ((rad/s)^2) and M-normalised vectors (n, count) of (k, m)."""
-    n = k.shape[0]
+def band_product(band: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """(count, n) rows of vectors times the symmetric matrix whose lower band is band."""
+    out = vectors * band[:, 0]
+    for d in range(1, band.shape[1]):
+        below = band[:-d, d]  # A[j + d, j] for j < n - d
+        out[:, d:] += vectors[:, :-d] * below
+        out[:, :-d] += vectors[:, d:] * below
+    return out
+
+
+def lowest_eigenpairs(k: np.ndarray, m: np.ndarray, count: int,
+                      dofs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest `count` eigenvalues ((rad/s)^2) and M-normalised vectors (n, count) of (k, m),
+    or of the pencil's rows and columns dofs (n,), in that order, if dofs is given."""
+    dofs = np.arange(k.shape[0]) if dofs is None else np.asarray(dofs, dtype=np.int64)
+    n = len(dofs)
     if not 1 <= count <= n:
         raise ModelError(f"eigenpairs: count = {count} is not allowed: use 1 to {n}")
-    kd = max(half_bandwidth(k), half_bandwidth(m), 1)
+    kd = max(half_bandwidth(k, dofs), half_bandwidth(m, dofs), 1)
     if kd > DENSE_ABOVE * n:
-        return _dense(k, m, count)
-    kband, mband = lower_band(k, kd), lower_band(m, kd)
+        return _dense(k, m, count, dofs)
+    kband, mband = lower_band(k, kd, dofs), lower_band(m, kd, dofs)
     values = np.empty(n)
     start = np.random.default_rng(_START_SEED).uniform(-1.0, 1.0, n)
     vectors = np.empty((count, n))
@@ -61,18 +76,20 @@ def lowest_eigenpairs(k: np.ndarray, m: np.ndarray,
     lam_max = values[-1]
     values = values[:count].copy()
     if np.max(np.abs(vectors @ mvectors.T - np.eye(count))) > ORTHOGONALITY:
-        return _dense(k, m, count)
-    residual = np.abs(vectors @ k - values[:, np.newaxis] * mvectors).max(axis=1)
+        return _dense(k, m, count, dofs)
+    residual = np.abs(band_product(kband, vectors) - values[:, np.newaxis] * mvectors).max(axis=1)
     bound = RESIDUAL * np.finfo(float).eps * lam_max * np.abs(mvectors).max(axis=1)
     if np.any(residual > bound):
-        return _dense(k, m, count)
+        return _dense(k, m, count, dofs)
     return values, vectors.T
 
 
-def _dense(k: np.ndarray, m: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+def _dense(k: np.ndarray, m: np.ndarray, count: int,
+           dofs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """lowest_eigenpairs by scipy's dense solver, with the band path's sign (each vector's
     largest component positive), so that neither path's vectors depend on which ran."""
-    values, vectors = scipy.linalg.eigh(k, m, subset_by_index=(0, count - 1))
+    block = np.ix_(dofs, dofs)
+    values, vectors = scipy.linalg.eigh(k[block], m[block], subset_by_index=(0, count - 1))
     big = np.abs(vectors).argmax(axis=0)
     vectors *= np.where(vectors[big, np.arange(count)] > 0.0, 1.0, -1.0)
     return values, vectors

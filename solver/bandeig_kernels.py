@@ -181,14 +181,21 @@ def band_solve(g: np.ndarray, ipiv: np.ndarray, kd: int, b: np.ndarray) -> None:
 
 
 @numba.njit(cache=True, nogil=True)
-def half_bandwidth(a: np.ndarray) -> int:
-    """The largest |i - j| over the nonzero entries of the square matrix a."""
-    n = a.shape[0]
+def half_bandwidth(a: np.ndarray, dofs: np.ndarray) -> int:
+    """The largest |i - j| over the nonzero entries of a[dofs][:, dofs] (a square, dofs
+    (n,) int64 indices into it), read in place."""
+    n = dofs.shape[0]
     kd = 0
-    for i in range(n):
-        for j in range(n):
-            if a[i, j] != 0.0:
-                kd = max(kd, abs(i - j))
+    for i in range(n):  # row i's farthest nonzeros, sought from both ends inwards
+        row = dofs[i]
+        for j in range(i - kd):
+            if a[row, dofs[j]] != 0.0:
+                kd = i - j
+                break
+        for j in range(n - 1, i + kd, -1):
+            if a[row, dofs[j]] != 0.0:
+                kd = j - i
+                break
     return kd
 
 

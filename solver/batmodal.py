@@ -13,14 +13,14 @@ which is exactly the rigid mode.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
 
 from .bandeig import lowest_eigenpairs
 from .bat import Bat
-from .beam import BeamModel, assemble, node_positions
+from .beam import BeamModel, assemble, node_positions, uniform_beam
 from .grip import Grip
 from .hoop import HoopMode, hoop_mode
 from .shell import BarrelShell, barrel_cylinder, barrel_span, shell_modes
@@ -56,6 +56,9 @@ class BatModal:
     contact_weights: np.ndarray | None = None
     n_modes: int = 60  # bat_modal's argument (the shell adds its modes to these)
     grip: Grip | None = None  # None: the rigid pin
+    # What is derived from the model once and kept with it (batresponse's response maps):
+    # the model is read-only, so what is made from it stays valid as long as it lives.
+    derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def contact_phi(self) -> np.ndarray:
@@ -131,7 +134,7 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
                grip: Grip | None = None) -> BatModal:
     """bat_modal's model, built (the cache's miss path)."""
     x = node_positions(bat, n_elements, extra=(location_m,))
-    beam = assemble(bat, x)
+    beam = assemble(bat, x, base=uniform_beam(bat, n_elements))
     ndof = beam.K.shape[0]
     node = int(np.argmin(np.abs(x - location_m)))
     pivot_node = int(np.argmin(np.abs(x - bat.pivot_m)))
@@ -162,13 +165,11 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
         contact_global = ndof
     pivot_dof = 2 * pivot_node
     if grip is None:
-        free = np.delete(np.arange(k_full.shape[0]), pivot_dof)
+        free = np.concatenate([np.arange(pivot_dof), np.arange(pivot_dof + 1, k_full.shape[0])])
     else:
         k_full = k_full.copy()
         k_full[pivot_dof, pivot_dof] += grip.stiffness_N_m
         free = np.arange(k_full.shape[0])
-    k = k_full[np.ix_(free, free)]
-    m = m_full[np.ix_(free, free)]
     # Exact rigid rotation about the pivot: w = x - x_p, theta = 1, hoop moves with the beam.
     rigid_full = np.zeros(k_full.shape[0])
     rigid_full[0:2 * len(x):2] = x - bat.pivot_m
@@ -176,10 +177,12 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
     if hoop is not None:
         rigid_full[ndof] = x[node] - bat.pivot_m
     rigid = rigid_full[free]
-    moi = float(rigid @ m @ rigid)
+    # The pinned DOF's entry of the rigid shape is 0 (the pivot is a node): M's full matrix
+    # gives the free block's product without the block being formed.
+    moi = float(rigid_full @ m_full @ rigid_full)
     n_shell = 0 if shell is None else len(shell.modes)
     count = min(n_modes + n_shell, len(free))
-    vals, vecs = _lowest_modes(k, m, count, free, 2 * node, hoop is not None)
+    vals, vecs = _lowest_modes(k_full, m_full, count, free, 2 * node, hoop is not None)
     vecs[:, 0] = rigid / np.sqrt(moi)
     omega = np.sqrt(np.clip(vals, 0.0, None))
     omega[0] = 0.0
@@ -198,17 +201,18 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
                     n_modes=n_modes, grip=grip)
 
 
-def _lowest_modes(k: np.ndarray, m: np.ndarray, count: int, free: np.ndarray, contact_w: int,
-                  hoop: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The pencil's lowest `count` eigenvalues ((rad/s)^2) and M-normalised vectors, solved
-    on its band: the hoop's DOF (the last) is coupled only to w at the contact, so it is
-    solved next to that DOF (half-bandwidth 4), not at the end (a full band)."""
+def _lowest_modes(k_full: np.ndarray, m_full: np.ndarray, count: int, free: np.ndarray,
+                  contact_w: int, hoop: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The free DOFs' pencil's lowest `count` eigenvalues ((rad/s)^2) and M-normalised
+    vectors (over free), solved on its band: the hoop's DOF (the last) is coupled only to w
+    at the contact, so it is solved next to that DOF (half-bandwidth 4), not at the end (a
+    full band)."""
     if not hoop:
-        return lowest_eigenpairs(k, m, count)
+        return lowest_eigenpairs(k_full, m_full, count, dofs=free)
     place = np.arange(len(free), dtype=float)
     place[-1] = np.searchsorted(free, contact_w) + 0.5
     order = np.argsort(place)
-    vals, banded = lowest_eigenpairs(k[np.ix_(order, order)], m[np.ix_(order, order)], count)
+    vals, banded = lowest_eigenpairs(k_full, m_full, count, dofs=free[order])
     vecs = np.empty_like(banded)
     vecs[order] = banded
     return vals, vecs

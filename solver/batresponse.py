@@ -21,10 +21,9 @@ from functools import lru_cache
 import numpy as np
 
 from .bat import Bat
-from .batmodal import CACHE_SIZE, BatModal, bat_modal
+from .batmodal import CACHE_SIZE, BatModal
 from .batresponse_kernels import complex_mode_history, pinned_response
-from .beam import element_stiffnesses
-from .grip import Grip
+from .beam import element_stiffnesses, uniform_beam
 from .section import Layer, Section, layers, section
 from .target import ModalTarget
 
@@ -54,7 +53,9 @@ def moment_matrix(modal: BatModal) -> np.ndarray:
     x = modal.beam.x
     n = len(x)
     out = np.zeros((n, 2 * n))
-    ke = element_stiffnesses(np.diff(x), modal.beam.EI, modal.beam.kGA)
+    ke = modal.beam.k_el
+    if ke is None:
+        ke = element_stiffnesses(np.diff(x), modal.beam.EI, modal.beam.kGA)
     # Row e takes element e-1's right-end row, then minus element e's left-end row (the
     # moment on its left end, sign to internal moment): in that order, as an element loop
     # would add them. The rows of one element are written at once, through a strided view
@@ -76,9 +77,15 @@ def outer_fibre_factor(modal: BatModal, layer: int = -1, sec: Section | None = N
     core beyond it: a sleeve's layer has zero thickness and modulus outside its extent), 0
     the core (the wood). sec, stack: the section and layers at the beam's nodes, if made.
     """
-    x = modal.beam.x
-    sec = section(modal.bat, x) if sec is None else sec
-    stack = layers(modal.bat, x) if stack is None else stack
+    return fibre_factor(modal.bat, modal.beam.x, layer, sec, stack)
+
+
+def fibre_factor(bat: Bat, x: np.ndarray, layer: int = -1, sec: Section | None = None,
+                 stack: list[Layer] | None = None) -> np.ndarray:
+    """outer_fibre_factor (1/m^3) of the bat at positions x (m from the knob), each
+    position's from its own section alone."""
+    sec = section(bat, x) if sec is None else sec
+    stack = layers(bat, x) if stack is None else stack
     if layer != -1:
         return stack[layer].E * stack[layer].r_outer / sec.EI
     e, r = stack[0].E, stack[0].r_outer
@@ -87,6 +94,32 @@ def outer_fibre_factor(modal: BatModal, layer: int = -1, sec: Section | None = N
         e = np.where(present, outer.E, e)
         r = np.where(present, outer.r_outer, r)
     return e * r / sec.EI
+
+
+def _fibre_factors(bat: Bat, x: np.ndarray, n_elements: int) -> tuple[np.ndarray, np.ndarray]:
+    """(outermost layer's, core's) fibre_factor at x: those at the nodes of the uniform mesh
+    of n_elements (made once per bat), the others (an impact location's node) computed."""
+    uniform, outer_u, core_u = _uniform_fibre_factors(bat, n_elements)
+    j = np.minimum(np.searchsorted(uniform, x), len(uniform) - 1)
+    fresh = np.flatnonzero(uniform[j] != x)
+    outer, core = outer_u[j], core_u[j]
+    if len(fresh):
+        outer[fresh], core[fresh] = _fibre_pair(bat, x[fresh])
+    return outer, core
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def _uniform_fibre_factors(bat: Bat, n_elements: int) -> tuple[np.ndarray, ...]:
+    """The nodes of the bat's uniform mesh of n_elements and the fibre factors there."""
+    x = uniform_beam(bat, n_elements).x
+    return (x, *_fibre_pair(bat, x))
+
+
+def _fibre_pair(bat: Bat, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(outermost layer's, core's) fibre_factor at x, the section and layers made once."""
+    # Made once for both layers: a braided sleeve's moduli cost ~12 ms at the beam's nodes.
+    sec, stack = section(bat, x), layers(bat, x)
+    return fibre_factor(bat, x, sec=sec, stack=stack), fibre_factor(bat, x, 0, sec, stack)
 
 
 @dataclass(frozen=True)
@@ -141,18 +174,11 @@ def damped_modes(modal: BatModal) -> DampedModes:
 
 
 def response_maps(modal: BatModal) -> ResponseMaps:
-    """The maps of a modal model; kept per process with the model (bat_modal's cache)."""
-    key = (modal.bat, modal.location_m, modal.n_modes, modal.n_elements, modal.grip)
-    if bat_modal(*key) is modal:
-        return _cached_maps(*key)
-    return _maps(modal)
-
-
-@lru_cache(maxsize=CACHE_SIZE)
-def _cached_maps(bat: Bat, location_m: float, n_modes: int, n_elements: int,
-                 grip: Grip | None) -> ResponseMaps:
-    """response_maps of the cached model of these keys."""
-    return _maps(bat_modal(bat, location_m, n_modes, n_elements, grip))
+    """The maps of a modal model; made once and kept with the model (modal.derived)."""
+    maps = modal.derived.get("response_maps")
+    if maps is None:
+        maps = modal.derived.setdefault("response_maps", _maps(modal))
+    return maps
 
 
 def _maps(modal: BatModal) -> ResponseMaps:
@@ -164,10 +190,9 @@ def _maps(modal: BatModal) -> ResponseMaps:
     full_shapes = np.zeros((modal.K_full.shape[0], nm))
     full_shapes[free] = modal.shapes
     mom = moment_matrix(modal) @ full_shapes[:nbeam]  # (n_nodes, nm)
-    # Made once for both layers: a braided sleeve's moduli cost ~12 ms at the beam's nodes.
-    sec, stack = section(modal.bat, modal.beam.x), layers(modal.bat, modal.beam.x)
-    stress = mom * outer_fibre_factor(modal, sec=sec, stack=stack)[:, None]
-    core = mom * outer_fibre_factor(modal, 0, sec=sec, stack=stack)[:, None]
+    outer, inner = _fibre_factors(modal.bat, modal.beam.x, modal.n_elements)
+    stress = mom * outer[:, None]
+    core = mom * inner[:, None]
     if modal.grip is None:
         pivot = (modal.K_full[p, free] @ modal.shapes, np.zeros(nm),
                  modal.M_full[p, free] @ modal.shapes)

@@ -10,12 +10,13 @@ section over the element (flexibilities averaged for EI and kGA, masses for rhoA
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy.linalg
 
 from .bat import Bat
-from .section import gauss_points, section
+from .section import gauss_points_between, section
 
 
 @dataclass(frozen=True)
@@ -27,6 +28,10 @@ class BeamModel:
     M: np.ndarray  # noqa: N815 - (2n, 2n)
     EI: np.ndarray  # noqa: N815 - (n_elements,) N m^2
     kGA: np.ndarray  # noqa: N815 - (n_elements,) N
+    # The (n_elements, 4, 4) element stiffness and mass matrices that K and M sum; None
+    # for a model made without them.
+    k_el: np.ndarray | None = None
+    m_el: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -43,19 +48,22 @@ def element_stiffness(length: float, ei: float, kga: float) -> np.ndarray:
     return element_stiffnesses(np.array([length]), np.array([ei]), np.array([kga]))[0]
 
 
+# The 4x4 element matrices are symmetric, with entries that are a few values and their
+# negatives: built as one gather of those values by these patterns (index into the stacked
+# values, then negatives), which makes each entry by the same arithmetic as writing it out.
+_STIFFNESS_PATTERN = np.array([[0, 1, 4, 1], [1, 2, 5, 3], [4, 5, 0, 5], [1, 3, 5, 2]])
+_MASS_PATTERN = np.array([[0, 1, 2, 3], [1, 4, 5, 6], [2, 5, 0, 7], [3, 6, 7, 4]])
+
+
 def element_stiffnesses(length: np.ndarray, ei: np.ndarray, kga: np.ndarray) -> np.ndarray:
     """(ne, 4, 4) element_stiffness of every element at once (N/m, N, N m)."""
     phi = 12.0 * ei / (kga * length**2)
     c = ei / (length**3 * (1.0 + phi))
     L = length  # noqa: N806
-    one = np.ones_like(L)
-    rows = [
-        [12.0 * one, 6 * L, -12.0 * one, 6 * L],
-        [6 * L, (4 + phi) * L * L, -6 * L, (2 - phi) * L * L],
-        [-12.0 * one, -6 * L, 12.0 * one, -6 * L],
-        [6 * L, (2 - phi) * L * L, -6 * L, (4 + phi) * L * L],
-    ]
-    return c[:, None, None] * np.moveaxis(np.array(rows), -1, 0)
+    v12, v6 = c * 12.0, c * (6 * L)
+    values = np.stack([v12, v6, c * ((4 + phi) * L * L), c * ((2 - phi) * L * L), -v12, -v6],
+                      axis=-1)
+    return values[:, _STIFFNESS_PATTERN]
 
 
 def element_mass(length: float, rho_a: float, rho_i: float, phi: float) -> np.ndarray:
@@ -66,7 +74,8 @@ def element_mass(length: float, rho_a: float, rho_i: float, phi: float) -> np.nd
 
 def element_masses(length: np.ndarray, rho_a: np.ndarray, rho_i: np.ndarray,
                    phi: np.ndarray) -> np.ndarray:
-    """(ne, 4, 4) element_mass of every element at once (kg, kg m, kg m^2)."""
+    """(ne, 4, 4) element_mass of every element at once (kg, kg m, kg m^2): the
+    translational (rhoA) matrix plus the rotary (rhoI) one, entry by entry."""
     L = length  # noqa: N806
     p, p2 = phi, phi * phi
     mt = rho_a * L / (210.0 * (1 + p) ** 2)
@@ -76,19 +85,18 @@ def element_masses(length: np.ndarray, rho_a: np.ndarray, rho_i: np.ndarray,
     t14 = -(35 * p2 + 63 * p + 26) * L / 4
     t22 = (7 * p2 + 14 * p + 8) * L * L / 4
     t24 = -(7 * p2 + 14 * p + 6) * L * L / 4
-    trans = mt[:, None, None] * np.moveaxis(np.array(
-        [[t11, t12, t13, t14], [t12, t22, -t14, t24], [t13, -t14, t11, -t12], [t14, t24, -t12, t22]]
-    ), -1, 0)
     mr = rho_i / (30.0 * (1 + p) ** 2 * L)
     r12 = (3 - 15 * p) * L
     r22 = (10 * p2 + 5 * p + 4) * L * L
     r24 = (5 * p2 - 5 * p - 1) * L * L
-    c36 = 36.0 * np.ones_like(L)
-    rot = mr[:, None, None] * np.moveaxis(np.array(
-        [[c36, r12, -c36, r12], [r12, r22, -r12, r24], [-c36, -r12, c36, -r12],
-         [r12, r24, -r12, r22]]
-    ), -1, 0)
-    return trans + rot
+    # Trans rows [t11 t12 t13 t14] [t12 t22 -t14 t24] [t13 -t14 t11 -t12] [t14 t24 -t12 t22],
+    # rot rows [36 r12 -36 r12] [r12 r22 -r12 r24] [-36 -r12 36 -r12] [r12 r24 -r12 r22]:
+    # the sums' distinct values, and (1,2) = -(0,3), (2,3) = -(0,1).
+    d03 = mt * t14 + mr * r12
+    d01 = mt * t12 + mr * r12
+    values = np.stack([mt * t11 + mr * 36.0, d01, mt * t13 + mr * -36.0, d03,
+                       mt * t22 + mr * r22, -d03, mt * t24 + mr * r24, -d01], axis=-1)
+    return values[:, _MASS_PATTERN]
 
 
 def node_positions(bat: Bat, n_elements: int = 96, extra: tuple[float, ...] = ()) -> np.ndarray:
@@ -99,35 +107,125 @@ def node_positions(bat: Bat, n_elements: int = 96, extra: tuple[float, ...] = ()
     return np.unique(np.concatenate([keep, must, [0.0, bat.length_m]]))
 
 
-def assemble(bat: Bat, x_nodes: np.ndarray) -> BeamModel:
-    """Global stiffness and mass of the bat on nodes x (m), with its point masses."""
-    n = len(x_nodes)
-    k_glob = np.zeros((2 * n, 2 * n))
-    m_glob = np.zeros((2 * n, 2 * n))
-    lengths = np.diff(x_nodes)
-    gx, gw = gauss_points(x_nodes, order=4)
+def element_properties(bat: Bat, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
+    """EI (N m^2), kGA (N) and the (ne, 4, 4) stiffness and mass of the elements (a[i], b[i]).
+
+    Each element's values come from its own Gauss points alone: the same element in two
+    meshes gets the same values, to the bit.
+    """
+    ne = len(a)
+    lengths = b - a
+    gx, gw = gauss_points_between(a, b, order=4)
     sec = section(bat, gx)
-    ne = n - 1
     w = gw.reshape(ne, 4)
     ei = lengths / np.sum(w / sec.EI.reshape(ne, 4), axis=1)
     kga = lengths / np.sum(w / sec.kGA.reshape(ne, 4), axis=1)
     rho_a = np.sum(w * sec.rhoA.reshape(ne, 4), axis=1) / lengths
     rho_i = np.sum(w * sec.rhoI.reshape(ne, 4), axis=1) / lengths
     phi = 12.0 * ei / (kga * lengths**2)
-    k_el = element_stiffnesses(lengths, ei, kga)
-    m_el = element_masses(lengths, rho_a, rho_i, phi)
-    # Element e's block starts at DOF 2e; a global entry gets at most two elements' terms,
-    # and a + b == b + a, so adding the even elements' blocks, then the odd ones' (neither
-    # set overlapping itself), is the element loop's sum.
+    return (ei, kga, element_stiffnesses(lengths, ei, kga),
+            element_masses(lengths, rho_a, rho_i, phi))
+
+
+def assemble(bat: Bat, x_nodes: np.ndarray, base: BeamModel | None = None) -> BeamModel:
+    """Global stiffness and mass of the bat on nodes x (m), with its point masses.
+
+    base: a model of the same bat on other nodes (with its element matrices); the elements
+    the two meshes share are taken from it instead of being integrated again, and where the
+    meshes differ in one run of elements (an impact location's mesh against the uniform
+    one) only the nodes of that run are summed again, the rest of K and M copied.
+    """
+    n = len(x_nodes)
+    a, b = x_nodes[:-1], x_nodes[1:]
+    if base is None or base.k_el is None:
+        ei, kga, k_el, m_el = element_properties(bat, a, b)
+        k_glob, m_glob = _summed(n, k_el), _summed(n, m_el)
+        for i, mass in _point_masses(bat, x_nodes):
+            m_glob[2 * i, 2 * i] += mass
+        return BeamModel(x_nodes, k_glob, m_glob, ei, kga, k_el, m_el)
+    j = np.minimum(np.searchsorted(base.x, a), len(base.x) - 2)
+    fresh = np.flatnonzero((base.x[j] != a) | (base.x[j + 1] != b))
+    ei, kga, k_el, m_el = (base.EI[j], base.kGA[j], base.k_el[j], base.m_el[j])
+    if len(fresh):
+        for whole, part in zip((ei, kga, k_el, m_el),
+                               element_properties(bat, a[fresh], b[fresh]), strict=True):
+            whole[fresh] = part
+    shift = n - len(base.x)
+    e = np.arange(n - 1)
+    one_run = (len(fresh) == 0 and shift == 0) or (
+        len(fresh) > 0 and fresh[-1] - fresh[0] == len(fresh) - 1
+        and np.all(j[: fresh[0]] == e[: fresh[0]])
+        and np.all(j[fresh[-1] + 1:] == e[fresh[-1] + 1:] - shift))
+    if not one_run:
+        k_glob, m_glob = _summed(n, k_el), _summed(n, m_el)
+        for i, mass in _point_masses(bat, x_nodes):
+            m_glob[2 * i, 2 * i] += mass
+        return BeamModel(x_nodes, k_glob, m_glob, ei, kga, k_el, m_el)
+    if len(fresh) == 0:
+        return BeamModel(x_nodes, base.K.copy(), base.M.copy(), ei, kga, k_el, m_el)
+    first, last = int(fresh[0]), int(fresh[-1])
+    changed = [i for i, _ in _point_masses(bat, x_nodes) if first <= i <= last + 1]
+    k_glob = _patched(base.K, k_el, first, last, shift)
+    m_glob = _patched(base.M, m_el, first, last, shift)
+    for i, mass in _point_masses(bat, x_nodes):
+        if i in changed:
+            m_glob[2 * i, 2 * i] += mass
+    return BeamModel(x_nodes, k_glob, m_glob, ei, kga, k_el, m_el)
+
+
+def _point_masses(bat: Bat, x_nodes: np.ndarray) -> list[tuple[int, float]]:
+    """(node, kg) of each of the bat's point masses: the node nearest it."""
+    return [(int(np.argmin(np.abs(x_nodes - p.x_m))), p.mass_kg) for p in bat.point_masses]
+
+
+def _summed(n: int, blocks: np.ndarray) -> np.ndarray:
+    """The (2n, 2n) sum of the (n - 1, 4, 4) element blocks (element e's at DOF 2e)."""
+    out = np.zeros((2 * n, 2 * n))
+    # A global entry gets at most two elements' terms, and a + b == b + a, so adding the
+    # even elements' blocks, then the odd ones' (neither set overlapping itself), is the
+    # element loop's sum.
     for first in (0, 1):
-        rows = 2 * np.arange(first, ne, 2)[:, None, None] + np.arange(4)[None, :, None]
-        cols = rows.transpose(0, 2, 1)
-        k_glob[rows, cols] += k_el[first::2]
-        m_glob[rows, cols] += m_el[first::2]
-    for p in bat.point_masses:
-        i = int(np.argmin(np.abs(x_nodes - p.x_m)))
-        m_glob[2 * i, 2 * i] += p.mass_kg
-    return BeamModel(x_nodes, k_glob, m_glob, ei, kga)
+        rows = 2 * np.arange(first, n - 1, 2)[:, None, None] + np.arange(4)[None, :, None]
+        out[rows, rows.transpose(0, 2, 1)] += blocks[first::2]
+    return out
+
+
+def _patched(whole: np.ndarray, blocks: np.ndarray, first: int, last: int,
+             shift: int) -> np.ndarray:
+    """A mesh's (2n, 2n) sum of its element blocks, from another mesh's sum `whole` that
+    has the same elements except the run first..last (whose elements after it are
+    numbered `shift` lower there).
+
+    The nodes first..last + 1 touch the run; every other node's rows and columns are
+    whole's. Those nodes' entries are the sums of the run's elements and its two
+    neighbours, which is the same two terms per entry, in either order, as _summed adds.
+    """
+    n = blocks.shape[0] + 1
+    lo, hi = 2 * first, 2 * (last + 2)  # the touched nodes' DOFs
+    out = np.zeros((2 * n, 2 * n))
+    out[:lo, :lo] = whole[:lo, :lo]
+    out[hi:, hi:] = whole[hi - 2 * shift:, hi - 2 * shift:]
+    e0, e1 = max(first - 1, 0), min(last + 1, n - 2)  # the run and its neighbours
+    a0, a1 = 2 * e0, 2 * (e1 + 2)
+    local = np.zeros((a1 - a0, a1 - a0))
+    for e in range(e0, e1 + 1):
+        r = 2 * (e - e0)
+        local[r:r + 4, r:r + 4] += blocks[e]
+    # The neighbours' outer nodes are not touched nodes: their diagonal blocks in local
+    # lack the element beyond, and stay whole's.
+    out[lo:hi, a0:a1] = local[lo - a0:hi - a0]
+    out[a0:a1, lo:hi] = local[:, lo - a0:hi - a0]
+    return out
+
+
+@lru_cache(maxsize=8)
+def uniform_beam(bat: Bat, n_elements: int) -> BeamModel:
+    """assemble's model on node_positions(bat, n_elements), read-only, kept per bat: the
+    base that each impact location's mesh is assembled from (bat_modal)."""
+    model = assemble(bat, node_positions(bat, n_elements))
+    for arr in (model.x, model.K, model.M, model.EI, model.kGA, model.k_el, model.m_el):
+        arr.setflags(write=False)
+    return model
 
 
 def modes(

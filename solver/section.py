@@ -148,8 +148,17 @@ def _legendre(order: int) -> tuple[np.ndarray, np.ndarray]:
 
 def gauss_points(edges: np.ndarray, order: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre points and weights (m) on every interval between sorted edges."""
+    return gauss_points_between(edges[:-1], edges[1:], order)
+
+
+def gauss_points_between(a: np.ndarray, b: np.ndarray,
+                         order: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre points and weights (m) on the intervals (a[i], b[i]), `order` each.
+
+    An interval's points depend on its own ends alone, so a subset of a mesh's intervals
+    gets the same points (to the bit) as the whole mesh does.
+    """
     xi, wi = _legendre(order)
-    a, b = edges[:-1], edges[1:]
     half = 0.5 * (b - a)
     mid = 0.5 * (a + b)
     x = (mid[:, None] + half[:, None] * xi[None, :]).ravel()

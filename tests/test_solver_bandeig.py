@@ -90,7 +90,8 @@ def test_the_ring_hoop_couples_only_to_the_contact() -> None:
     (test_bat_modes_match_the_dense_solver holds the ring bat to the band path)."""
     modal = bat_modal(replace(load_bat("aluminum"), barrel_model="ring"), 0.7)
     k, m = _pencil(modal)
-    assert half_bandwidth(modal.beam.K) == half_bandwidth(modal.beam.M) == 3
+    every = np.arange(modal.beam.K.shape[0])
+    assert half_bandwidth(modal.beam.K, every) == half_bandwidth(modal.beam.M, every) == 3
     w_contact = int(np.searchsorted(modal.free, 2 * modal.impact_node))
     for a in (k, m):
         assert set(np.flatnonzero(a[-1])) == {w_contact, len(k) - 1}
