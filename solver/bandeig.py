@@ -54,34 +54,58 @@ def band_product(band: np.ndarray, vectors: np.ndarray) -> np.ndarray:
 
 
 def lowest_eigenpairs(k: np.ndarray, m: np.ndarray, count: int,
-                      dofs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                      dofs: np.ndarray | None = None,
+                      apart: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Lowest `count` eigenvalues ((rad/s)^2) and M-normalised vectors (n, count) of (k, m),
-    or of the pencil's rows and columns dofs (n,), in that order, if dofs is given."""
+    or of the pencil's rows and columns dofs (n,), in that order, if dofs is given.
+
+    apart: positions (into dofs) of DOFs that K and M couple to no other (a barrel's shell
+    modes): each is its own eigenpair, k_ii / m_ii with the vector 1 / sqrt(m_ii) there,
+    and the band is solved without them.
+    """
     dofs = np.arange(k.shape[0]) if dofs is None else np.asarray(dofs, dtype=np.int64)
     n = len(dofs)
     if not 1 <= count <= n:
         raise ModelError(f"eigenpairs: count = {count} is not allowed: use 1 to {n}")
-    kd = max(half_bandwidth(k, dofs), half_bandwidth(m, dofs), 1)
-    if kd > DENSE_ABOVE * n:
+    alone = np.zeros(0, dtype=np.int64) if apart is None else np.asarray(apart, np.int64)
+    rest = np.delete(np.arange(n), alone) if len(alone) else np.arange(n)
+    coupled = dofs[rest]
+    kd = max(half_bandwidth(k, coupled), half_bandwidth(m, coupled), 1)
+    if len(coupled) < 2 or kd > DENSE_ABOVE * len(coupled):
         return _dense(k, m, count, dofs)
-    kband, mband = lower_band(k, kd, dofs), lower_band(m, kd, dofs)
-    values = np.empty(n)
-    start = np.random.default_rng(_START_SEED).uniform(-1.0, 1.0, n)
-    vectors = np.empty((count, n))
-    mvectors = np.empty((count, n))
-    info = banded_eigenpairs(kband, mband, start, values, vectors, mvectors)
+    mass_alone = m[dofs[alone], dofs[alone]]
+    values_alone = k[dofs[alone], dofs[alone]] / mass_alone
+    order = np.argsort(values_alone, kind="stable")
+    alone, mass_alone, values_alone = alone[order], mass_alone[order], values_alone[order]
+    kband, mband = lower_band(k, kd, coupled), lower_band(m, kd, coupled)
+    nc = len(coupled)
+    values = np.empty(nc)
+    start = np.random.default_rng(_START_SEED).uniform(-1.0, 1.0, nc)
+    vectors = np.empty((count, nc))
+    mvectors = np.empty((count, nc))
+    info, made = banded_eigenpairs(kband, mband, start, values, vectors, mvectors,
+                                   values_alone)
     if info != 0:
         raise ModelError(f"banded eigenvalues: LAPACK info {info} (is the mass matrix "
                          "positive definite?)")
     lam_max = values[-1]
-    values = values[:count].copy()
-    if np.max(np.abs(vectors @ mvectors.T - np.eye(count))) > ORTHOGONALITY:
+    values, vectors, mvectors = values[:made].copy(), vectors[:made], mvectors[:made]
+    if np.max(np.abs(vectors @ mvectors.T - np.eye(made))) > ORTHOGONALITY:
         return _dense(k, m, count, dofs)
     residual = np.abs(band_product(kband, vectors) - values[:, np.newaxis] * mvectors).max(axis=1)
     bound = RESIDUAL * np.finfo(float).eps * lam_max * np.abs(mvectors).max(axis=1)
     if np.any(residual > bound):
         return _dense(k, m, count, dofs)
-    return values, vectors.T
+    if len(alone) == 0:
+        return values, vectors.T
+    # Merge the two ascending sets as the kernel counted them (the band's first on a tie).
+    taken = count - made
+    merged = np.concatenate([values, values_alone[:taken]])
+    rank = np.lexsort((np.concatenate([np.zeros(made), np.ones(taken)]), merged))
+    out = np.zeros((n, count))
+    out[rest, :made] = vectors.T
+    out[alone[:taken], made + np.arange(taken)] = 1.0 / np.sqrt(mass_alone[:taken])
+    return merged[rank], out[:, rank]
 
 
 def _dense(k: np.ndarray, m: np.ndarray, count: int,

@@ -238,14 +238,25 @@ def band_lu(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float) -> None:
 
 @numba.njit(cache=True, nogil=True)
 def banded_eigenpairs(kband: np.ndarray, mband: np.ndarray, start: np.ndarray,
-                      values: np.ndarray, vectors: np.ndarray, mvectors: np.ndarray) -> int:
+                      values: np.ndarray, vectors: np.ndarray, mvectors: np.ndarray,
+                      others: np.ndarray) -> tuple[int, int]:
     """values (n,): all eigenvalues of (K, M), ascending; vectors, mvectors (count, n): the
-    lowest count's M-normalised eigenvectors and M times them. Returns LAPACK's info.
+    M-normalised eigenvectors, and M times them, of those of the lowest count eigenvalues
+    of values and others together that are the pencil's (others: (n_o,) ascending, the
+    eigenvalues of DOFs solved apart). Returns (LAPACK's info, how many vectors were made:
+    the first rows of vectors).
 
     One entry point for both steps: a process loads each cached kernel it calls, ~3 ms
     apiece, and this is the only one the Python side needs.
     """
     info = pencil_eigenvalues(kband, mband, values)
-    if info == 0:
-        inverse_iteration(kband, mband, values[: vectors.shape[0]], start, vectors, mvectors)
-    return info
+    if info != 0:
+        return info, 0
+    mine, theirs = 0, 0  # the merge of values and others, up to count
+    while mine + theirs < vectors.shape[0]:
+        if theirs < others.shape[0] and others[theirs] < values[mine]:
+            theirs += 1
+        else:
+            mine += 1
+    inverse_iteration(kband, mband, values[:mine], start, vectors[:mine], mvectors[:mine])
+    return info, mine

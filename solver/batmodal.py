@@ -23,7 +23,7 @@ from .bat import Bat
 from .beam import BeamModel, assemble, node_positions, uniform_beam
 from .grip import Grip
 from .hoop import HoopMode, hoop_mode
-from .shell import BarrelShell, barrel_cylinder, barrel_span, shell_modes
+from .shell import BarrelShell, Cylinder, barrel_cylinder, barrel_span, shell_modes
 from .target import ModalTarget
 
 SWING_POINT_FROM_END_M = 0.150  # swing speed is measured 6 in from the barrel end
@@ -182,7 +182,7 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
     moi = float(rigid_full @ m_full @ rigid_full)
     n_shell = 0 if shell is None else len(shell.modes)
     count = min(n_modes + n_shell, len(free))
-    vals, vecs = _lowest_modes(k_full, m_full, count, free, 2 * node, hoop is not None)
+    vals, vecs = _lowest_modes(k_full, m_full, count, free, 2 * node, hoop is not None, ndof)
     vecs[:, 0] = rigid / np.sqrt(moi)
     omega = np.sqrt(np.clip(vals, 0.0, None))
     omega[0] = 0.0
@@ -202,13 +202,16 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
 
 
 def _lowest_modes(k_full: np.ndarray, m_full: np.ndarray, count: int, free: np.ndarray,
-                  contact_w: int, hoop: bool) -> tuple[np.ndarray, np.ndarray]:
+                  contact_w: int, hoop: bool, n_beam: int) -> tuple[np.ndarray, np.ndarray]:
     """The free DOFs' pencil's lowest `count` eigenvalues ((rad/s)^2) and M-normalised
-    vectors (over free), solved on its band: the hoop's DOF (the last) is coupled only to w
-    at the contact, so it is solved next to that DOF (half-bandwidth 4), not at the end (a
+    vectors (over free), solved on its band: the shell modes' DOFs (from n_beam on) are
+    their own eigenpairs, solved apart; the hoop's DOF (the last) is coupled only to w at
+    the contact, so it is solved next to that DOF (half-bandwidth 4), not at the end (a
     full band)."""
     if not hoop:
-        return lowest_eigenpairs(k_full, m_full, count, dofs=free)
+        # The shell modes' DOFs (after the beam's) are coupled to nothing in K and M.
+        apart = np.flatnonzero(free >= n_beam)
+        return lowest_eigenpairs(k_full, m_full, count, dofs=free, apart=apart)
     place = np.arange(len(free), dtype=float)
     place[-1] = np.searchsorted(free, contact_w) + 0.5
     order = np.argsort(place)
@@ -220,12 +223,19 @@ def _lowest_modes(k_full: np.ndarray, m_full: np.ndarray, count: int, free: np.n
 
 def barrel_shell(bat: Bat, location_m: float) -> BarrelShell:
     """The barrel's shell modes for an impact at location_m (m from the knob) of a hollow bat."""
+    span, cylinder = _barrel(bat)
+    return shell_modes(location_m, span, cylinder, bat.contact_patch_m, bat.material.loss_factor)
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def _barrel(bat: Bat) -> tuple[tuple[float, float], Cylinder]:
+    """The barrel's span (m from the knob) and its uniform cylinder: the bat's, whatever the
+    impact location."""
     span = barrel_span(np.asarray(bat.profile_x_m), np.asarray(bat.profile_d_m))
     xs = np.linspace(0.0, bat.length_m, 861)
     mat = bat.material
-    cylinder = barrel_cylinder(*span, xs, bat.diameter(xs), bat.wall(xs), mat.E1, mat.density,
-                               mat.nu12)
-    return shell_modes(location_m, span, cylinder, bat.contact_patch_m, mat.loss_factor)
+    return span, barrel_cylinder(*span, xs, bat.diameter(xs), bat.wall(xs), mat.E1,
+                                 mat.density, mat.nu12)
 
 
 def _with_shell(k_beam: np.ndarray, m_beam: np.ndarray,

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -73,17 +74,30 @@ class Cylinder:
     nu: float
 
     def omega(self, m: int, n: int) -> tuple[float, np.ndarray]:
-        """Circular frequency (rad/s) of the (n, m) flexural mode and its amplitudes (w = 1)."""
+        """Circular frequency (rad/s) of the (n, m) flexural mode and its amplitudes (w = 1),
+        read-only: solved once per cylinder and mode (every impact on a barrel asks for
+        the same modes)."""
+        return _cylinder_mode(self, m, n)
+
+    def _solve(self, m: int, n: int) -> tuple[float, np.ndarray]:
+        """omega's mode, solved."""
         lam = m * math.pi * self.radius_m / self.length_m
         k = self.wall_m**2 / (12.0 * self.radius_m**2)
         delta, amp = frequency_parameter(lam, n, self.nu, k)
         scale = self.modulus_pa / (self.density * (1.0 - self.nu**2) * self.radius_m**2)
+        amp.setflags(write=False)
         return math.sqrt(delta * scale), amp
 
     def modal_mass(self, amp: np.ndarray) -> float:
         """Generalised mass (kg) of a mode of amplitudes (A, B, 1), referred to w's antinode."""
         shell = self.density * self.wall_m * math.pi * self.radius_m * 0.5 * self.length_m
         return shell * float(amp @ amp)
+
+
+@lru_cache(maxsize=1024)
+def _cylinder_mode(cylinder: Cylinder, m: int, n: int) -> tuple[float, np.ndarray]:
+    """Cylinder.omega's mode, kept per (cylinder, m, n) (~40 us to solve, ~30 per impact)."""
+    return cylinder._solve(m, n)
 
 
 @dataclass(frozen=True)

@@ -147,11 +147,11 @@ def test_a_vector_carrying_an_unreturned_mode_goes_to_the_dense_solver(
     _, exact = scipy.linalg.eigh(k, m, subset_by_index=(20, 20))
     kernel = bandeig.banded_eigenpairs
 
-    def contaminated(kband, mband, start, values, vectors, mvectors):  # noqa: ANN001, ANN202
-        info = kernel(kband, mband, start, values, vectors, mvectors)
-        vectors[-1] += 1e-8 * exact[:, 0]
-        mvectors[-1] = m @ vectors[-1]
-        return info
+    def contaminated(kband, mband, start, values, vectors, mvectors, others):  # noqa: ANN001, ANN202
+        info, made = kernel(kband, mband, start, values, vectors, mvectors, others)
+        vectors[made - 1] += 1e-8 * exact[:, 0]
+        mvectors[made - 1] = m @ vectors[made - 1]
+        return info, made
 
     monkeypatch.setattr(bandeig, "banded_eigenpairs", contaminated)
     calls = _counting_dense(monkeypatch)
