@@ -57,14 +57,20 @@ def _ptr(typingctx, arr):  # noqa: ANN001, ANN202 - numba's intrinsic protocol
 
 @numba.njit(cache=True, nogil=True)
 def band_matvec(band: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """out = A x, A symmetric given by its lower band (band[j, d] = A[j + d, j])."""
+    """out = A x, A symmetric given by its lower band (band[j, d] = A[j + d, j]).
+
+    Row by row, each row's sum in a register: its diagonal term, then the columns left of
+    it, then right of it, each in ascending column (the order a column-by-column loop adds
+    them in, so the sum is that loop's to the bit, without its chain through memory).
+    """
     n, w = band.shape
-    for j in range(n):
-        out[j] = band[j, 0] * x[j]
-    for j in range(n):
-        for d in range(1, min(w, n - j)):
-            out[j + d] += band[j, d] * x[j]
-            out[j] += band[j, d] * x[j + d]
+    for i in range(n):
+        acc = band[i, 0] * x[i]
+        for d in range(min(w - 1, i), 0, -1):
+            acc += band[i - d, d] * x[i - d]
+        for d in range(1, min(w, n - i)):
+            acc += band[i, d] * x[i + d]
+        out[i] = acc
 
 
 @numba.njit(cache=True, nogil=True)
@@ -174,10 +180,14 @@ def band_solve(g: np.ndarray, ipiv: np.ndarray, kd: int, b: np.ndarray) -> None:
             b[p], b[j] = b[j], b[p]
         for i in range(1, min(kd, n - 1 - j) + 1):
             b[j + i] -= g[j, diag + i] * b[j]
-    for j in range(n - 1, -1, -1):
-        b[j] /= g[j, diag]
-        for i in range(1, min(diag, j) + 1):
-            b[j - i] -= g[j, diag - i] * b[j]
+    # Back substitution row by row, U[k, j] = g[j, diag + k - j]: each row's sum in a
+    # register, its terms from the farthest column in, the order in which a column-by-
+    # column sweep (dgbtrs's) subtracts them, so the result is that sweep's to the bit.
+    for k in range(n - 1, -1, -1):
+        acc = b[k]
+        for j in range(min(k + diag, n - 1), k, -1):
+            acc -= g[j, diag + k - j] * b[j]
+        b[k] = acc / g[k, diag]
 
 
 @numba.njit(cache=True, nogil=True)
