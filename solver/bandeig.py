@@ -9,6 +9,8 @@ cannot keep their vectors M-orthogonal, goes to scipy's dense solver instead.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.linalg
 
@@ -80,7 +82,7 @@ def lowest_eigenpairs(k: np.ndarray, m: np.ndarray, count: int,
     kband, mband = lower_band(k, kd, coupled), lower_band(m, kd, coupled)
     nc = len(coupled)
     values = np.empty(nc)
-    start = np.random.default_rng(_START_SEED).uniform(-1.0, 1.0, nc)
+    start = _start(nc)
     vectors = np.empty((count, nc))
     mvectors = np.empty((count, nc))
     info, made = banded_eigenpairs(kband, mband, start, values, vectors, mvectors,
@@ -106,6 +108,14 @@ def lowest_eigenpairs(k: np.ndarray, m: np.ndarray, count: int,
     out[rest, :made] = vectors.T
     out[alone[:taken], made + np.arange(taken)] = 1.0 / np.sqrt(mass_alone[:taken])
     return merged[rank], out[:, rank]
+
+
+@lru_cache(maxsize=16)
+def _start(n: int) -> np.ndarray:
+    """Inverse iteration's fixed start (n,), read-only: the same pencil, the same vectors."""
+    start = np.random.default_rng(_START_SEED).uniform(-1.0, 1.0, n)
+    start.setflags(write=False)
+    return start
 
 
 def _dense(k: np.ndarray, m: np.ndarray, count: int,

@@ -19,7 +19,7 @@ import scipy.linalg
 
 from solver import bandeig
 from solver.bandeig import ORTHOGONALITY, lower_band, lowest_eigenpairs
-from solver.bandeig_kernels import half_bandwidth
+from solver.bandeig_kernels import band_lu, band_matvec, band_solve, half_bandwidth
 from solver.bat import load_bat
 from solver.batmodal import _bat_modal, bat_modal
 from solver.errors import ModelError
@@ -175,3 +175,77 @@ def test_a_count_outside_the_pencil_is_refused(count: int) -> None:
     """count must be 1..n: one clear error naming the value, not a short result."""
     with pytest.raises(ModelError, match=f"count = {count} is not allowed"):
         lowest_eigenpairs(np.eye(4), np.eye(4), count)
+
+
+def test_dofs_solved_apart_are_merged_in_order(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two DOFs coupled to nothing (a shell mode's kind), one inside the wanted range and
+    one above it, solved apart: the result is still the pencil's lowest eigenpairs (eigh's
+    on the whole pencil), the one inside is its exact pair (k/m, 1/sqrt(m) at its DOF, 0
+    elsewhere), the one above is left out, and the band path served (no dense fallback)."""
+    kb, mb = _pencil(bat_modal(load_bat("ash"), 0.7))
+    n = len(kb)
+    k = np.zeros((n + 2, n + 2))
+    m = np.zeros((n + 2, n + 2))
+    k[1:n + 1, 1:n + 1], m[1:n + 1, 1:n + 1] = kb, mb  # one apart DOF first, one last
+    vals_b = scipy.linalg.eigh(kb, mb, eigvals_only=True, subset_by_index=(0, 20))
+    inside, above = 0.5 * (vals_b[7] + vals_b[8]), 2.0 * vals_b[20]
+    k[0, 0], m[0, 0] = 0.02 * inside, 0.02
+    k[-1, -1], m[-1, -1] = 0.01 * above, 0.01
+    calls = _counting_dense(monkeypatch)
+    vals, vecs = lowest_eigenpairs(k, m, 20, apart=np.array([0, n + 1]))
+    assert calls == []
+    _check_against_dense(k, m, vals, vecs, skip_rigid=False)
+    j = int(np.flatnonzero(vecs[0])[0])
+    assert j == 8 and vals[j] == 0.02 * inside / 0.02
+    assert vecs[0, j] == 1.0 / np.sqrt(0.02) and np.count_nonzero(vecs[:, j]) == 1
+    assert not np.any(vecs[-1])
+
+
+def test_band_product_is_the_dense_product() -> None:
+    """band_product (the residual check's K v) against numpy's dense product: the same sums
+    in another order, so equal to rounding, 1e-14 of the largest term's scale."""
+    k, _ = _pencil(bat_modal(load_bat("ash"), 0.7))
+    v = np.random.default_rng(5).standard_normal((6, len(k)))
+    got = bandeig.band_product(lower_band(k, 3), v)
+    assert np.max(np.abs(got - v @ k)) <= 1e-14 * np.max(np.abs(k)) * np.max(np.abs(v))
+
+
+def test_band_kernels_sum_in_the_column_sweeps_order() -> None:
+    """band_matvec and band_solve's back substitution go row by row with a register sum; the
+    terms are taken in the order the column sweeps (dgbtf2/dgbtrs-style, as they were
+    written before) add them, so the results are the sweeps' to the bit."""
+    k, m = _pencil(bat_modal(load_bat("ash"), 0.7))
+    n, kd = len(k), 3
+    band = lower_band(m, kd)
+    x = np.random.default_rng(6).standard_normal(n)
+    sweep = band[:, 0] * x
+    for j in range(n):
+        for d in range(1, min(kd + 1, n - j)):
+            sweep[j + d] += band[j, d] * x[j]
+            sweep[j] += band[j, d] * x[j + d]
+    out = np.empty(n)
+    band_matvec(band, x, out)
+    assert np.array_equal(out, sweep)
+    # A factored shifted pencil, solved by the kernel and by the column sweep.
+    shift = 0.3 * bat_modal(load_bat("ash"), 0.7).omega[5] ** 2
+    g = np.zeros((n, 3 * kd + 1))
+    kband = lower_band(k, kd)
+    for j in range(n):
+        for d in range(min(kd + 1, n - j)):
+            g[j, 2 * kd + d] = g[j + d, 2 * kd - d] = kband[j, d] - shift * band[j, d]
+    ipiv = np.empty(n, np.int32)
+    band_lu(g, kd, ipiv, 1e-300)
+    b = np.random.default_rng(7).standard_normal(n)
+    ref = b.copy()
+    diag = 2 * kd
+    for j in range(n - 1):
+        p = ipiv[j]
+        ref[p], ref[j] = ref[j], ref[p]
+        for i in range(1, min(kd, n - 1 - j) + 1):
+            ref[j + i] -= g[j, diag + i] * ref[j]
+    for j in range(n - 1, -1, -1):
+        ref[j] /= g[j, diag]
+        for i in range(1, min(diag, j) + 1):
+            ref[j - i] -= g[j, diag - i] * ref[j]
+    band_solve(g, ipiv, kd, b)
+    assert np.array_equal(b, ref)

@@ -146,3 +146,21 @@ def test_swing_target_is_the_models_target() -> None:
     for field in ("omega_rad_s", "phi", "q0", "qd0", "rigid", "zeta"):
         assert np.array_equal(getattr(a, field), getattr(b, field)), field
         assert not getattr(a, field).flags.writeable, field
+
+
+@pytest.mark.parametrize("name", ["ash", "reinforced"])
+def test_stress_maps_fibre_factors_are_the_locations_own(name: str) -> None:
+    """The response maps take the fibre factors at the uniform mesh's nodes from the bat's
+    cache and compute only the location's node: the same, to the bit, as the factors made
+    at every node of the location's mesh (the reinforced bat's sleeve gives the outermost
+    layer its own modulus and radius)."""
+    from solver.batresponse import moment_matrix, outer_fibre_factor, response_maps
+
+    modal = bat_modal(load_bat(name), 0.6123)
+    maps = response_maps(modal)
+    assert response_maps(modal) is maps  # kept with the model
+    full = np.zeros((modal.K_full.shape[0], len(modal.omega)))
+    full[modal.free] = modal.shapes
+    mom = moment_matrix(modal) @ full[: modal.beam.K.shape[0]]
+    assert np.array_equal(maps.stress_q, mom * outer_fibre_factor(modal)[:, None])
+    assert np.array_equal(maps.core_stress_q, mom * outer_fibre_factor(modal, 0)[:, None])

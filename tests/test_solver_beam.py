@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from solver.bat import load_bat
-from solver.beam import assemble, bending_frequencies, node_positions
+from solver.beam import (
+    assemble,
+    bending_frequencies,
+    element_masses,
+    element_stiffnesses,
+    node_positions,
+    uniform_beam,
+)
 from solver.section import section
 
 from .conftest import cylinder
@@ -92,3 +99,49 @@ def test_mass_matrix_carries_the_bat_mass() -> None:
     from solver.inertia import mass_properties
 
     assert ones @ model.M @ ones == pytest.approx(mass_properties(bat).mass_kg, rel=1e-3)
+
+
+@pytest.mark.parametrize("name", ["ash", "aluminum"])
+def test_a_locations_mesh_from_the_uniform_one_is_assembled_to_the_bit(name: str) -> None:
+    """assemble(base=uniform_beam) copies the uniform mesh's elements and sums only the
+    location's run again: K, M and the element arrays are those of a whole assembly, to the
+    bit (every entry is the same two terms), at a point inside an element, on a grid node,
+    near one (which the mesh then drops), at the pivot and at the barrel's end; aluminum has
+    point masses at the knob and the end cap."""
+    bat = load_bat(name)
+    base = uniform_beam(bat, 96)
+    h = bat.length_m / 96
+    for loc in (0.6123, 70 * h, 70 * h + 0.2 * h, bat.pivot_m, bat.length_m - 0.1 * h):
+        x = node_positions(bat, 96, extra=(loc,))
+        patched, whole = assemble(bat, x, base=base), assemble(bat, x)
+        for a, b in ((patched.K, whole.K), (patched.M, whole.M), (patched.EI, whole.EI),
+                     (patched.kGA, whole.kGA), (patched.k_el, whole.k_el),
+                     (patched.m_el, whole.m_el)):
+            assert np.array_equal(a, b), loc
+
+
+def test_element_matrices_are_the_written_out_entries() -> None:
+    """element_stiffnesses/element_masses (gathered from their distinct values) against the
+    matrices written entry by entry (Friedman & Kosmatka's forms), to the bit, and symmetric."""
+    length, ei, kga, rho_a, rho_i = 0.01, 250.0, 4e6, 0.6, 2e-5
+    phi = 12.0 * ei / (kga * length**2)
+    c, L = ei / (length**3 * (1.0 + phi)), length  # noqa: N806
+    k = c * np.array([[12.0, 6 * L, -12.0, 6 * L], [6 * L, (4 + phi) * L * L, -6 * L,
+                                                     (2 - phi) * L * L],
+                      [-12.0, -6 * L, 12.0, -6 * L], [6 * L, (2 - phi) * L * L, -6 * L,
+                                                      (4 + phi) * L * L]])
+    p, p2 = phi, phi * phi
+    mt, mr = rho_a * L / (210.0 * (1 + p) ** 2), rho_i / (30.0 * (1 + p) ** 2 * L)
+    t11, t13 = 70 * p2 + 147 * p + 78, 35 * p2 + 63 * p + 27
+    t12, t14 = (35 * p2 + 77 * p + 44) * L / 4, -(35 * p2 + 63 * p + 26) * L / 4
+    t22, t24 = (7 * p2 + 14 * p + 8) * L * L / 4, -(7 * p2 + 14 * p + 6) * L * L / 4
+    r12, r22, r24 = (3 - 15 * p) * L, (10 * p2 + 5 * p + 4) * L * L, (5 * p2 - 5 * p - 1) * L * L
+    trans = mt * np.array([[t11, t12, t13, t14], [t12, t22, -t14, t24],
+                           [t13, -t14, t11, -t12], [t14, t24, -t12, t22]])
+    rot = mr * np.array([[36.0, r12, -36.0, r12], [r12, r22, -r12, r24],
+                         [-36.0, -r12, 36.0, -r12], [r12, r24, -r12, r22]])
+    got_k = element_stiffnesses(np.array([length]), np.array([ei]), np.array([kga]))[0]
+    got_m = element_masses(np.array([length]), np.array([rho_a]), np.array([rho_i]),
+                           np.array([phi]))[0]
+    assert np.array_equal(got_k, k) and np.array_equal(got_k, got_k.T)
+    assert np.array_equal(got_m, trans + rot) and np.array_equal(got_m, got_m.T)

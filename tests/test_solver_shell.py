@@ -235,3 +235,14 @@ def test_barrel_without_a_cylinder_has_no_shell_modes() -> None:
     modal = bat_modal(peaked, 0.70)
     assert modal.shell is not None and not modal.shell.modes
     assert modal.hoop_freq_hz is None
+
+
+def test_a_cylinders_modes_are_solved_once_and_read_only() -> None:
+    """Cylinder.omega keeps each (m, n) mode per cylinder: the kept mode is the solved one,
+    the same object on the next call, and its amplitudes cannot be changed by a caller."""
+    cyl = Cylinder(0.031, 0.0028, 0.25, 70e9, 2700.0, 0.33)
+    omega, amp = cyl.omega(2, 3)
+    assert cyl.omega(2, 3)[1] is amp
+    solved = cyl._solve(2, 3)
+    assert omega == solved[0] and np.array_equal(amp, solved[1])
+    assert not amp.flags.writeable
