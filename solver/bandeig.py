@@ -47,11 +47,28 @@ def lower_band(a: np.ndarray, kd: int, dofs: np.ndarray | None = None) -> np.nda
 
 def band_product(band: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """(count, n) rows of vectors times the symmetric matrix whose lower band is band."""
-    out = vectors * band[:, 0]
+    # Worked on the transpose, (n, count) C-contiguous: each diagonal's update is then one
+    # pass over contiguous rows instead of count strided ones.
+    vt = np.ascontiguousarray(vectors.T)
+    out = vt * band[:, :1]
     for d in range(1, band.shape[1]):
-        below = band[:-d, d]  # A[j + d, j] for j < n - d
-        out[:, d:] += vectors[:, :-d] * below
-        out[:, :-d] += vectors[:, d:] * below
+        below = band[:-d, d:d + 1]  # A[j + d, j] for j < n - d
+        out[d:] += vt[:-d] * below
+        out[:-d] += vt[d:] * below
+    return out.T
+
+
+def sub_band(band: np.ndarray, dofs: np.ndarray) -> np.ndarray:
+    """Lower band of A[dofs][:, dofs] (dofs ascending), A symmetric given by its lower band
+    (band[j, d] = A[j + d, j]); as wide as band (leaving DOFs out narrows no entry past it)."""
+    kd = band.shape[1] - 1
+    n = len(dofs)
+    out = np.zeros((n, kd + 1))
+    for d in range(kd + 1):
+        lo, hi = dofs[: n - d], dofs[d:]
+        offset = hi - lo
+        inside = offset <= kd
+        out[: n - d, d][inside] = band[lo[inside], offset[inside]]
     return out
 
 
@@ -61,9 +78,8 @@ def lowest_eigenpairs(k: np.ndarray, m: np.ndarray, count: int,
     """Lowest `count` eigenvalues ((rad/s)^2) and M-normalised vectors (n, count) of (k, m),
     or of the pencil's rows and columns dofs (n,), in that order, if dofs is given.
 
-    apart: positions (into dofs) of DOFs that K and M couple to no other (a barrel's shell
-    modes): each is its own eigenpair, k_ii / m_ii with the vector 1 / sqrt(m_ii) there,
-    and the band is solved without them.
+    apart: positions (into dofs) of DOFs that K and M couple to no other (see
+    band_eigenpairs).
     """
     dofs = np.arange(k.shape[0]) if dofs is None else np.asarray(dofs, dtype=np.int64)
     n = len(dofs)
@@ -74,18 +90,44 @@ def lowest_eigenpairs(k: np.ndarray, m: np.ndarray, count: int,
     coupled = dofs[rest]
     kd = max(half_bandwidth(k, coupled), half_bandwidth(m, coupled), 1)
     if len(coupled) < 2 or kd > DENSE_ABOVE * len(coupled):
-        return _dense(k, m, count, dofs)
-    mass_alone = m[dofs[alone], dofs[alone]]
-    values_alone = k[dofs[alone], dofs[alone]] / mass_alone
+        block = np.ix_(dofs, dofs)
+        return _dense(k[block], m[block], count)
+    values, vectors = band_eigenpairs(lower_band(k, kd, coupled), lower_band(m, kd, coupled),
+                                      count, k[dofs[alone], dofs[alone]],
+                                      m[dofs[alone], dofs[alone]])
+    out = np.empty((n, count))
+    out[rest], out[alone] = vectors[: len(rest)], vectors[len(rest):]
+    return values, out
+
+
+def band_eigenpairs(kband: np.ndarray, mband: np.ndarray, count: int,
+                    apart_k: np.ndarray | None = None,
+                    apart_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest `count` eigenvalues ((rad/s)^2) and M-normalised vectors (n + n_a, count) of
+    the pencil whose lower bands (n, kd + 1) are kband, mband, with n_a DOFs after its n
+    that K and M couple to no other (a barrel's shell modes), K and M apart_k, apart_m
+    there: each of those is its own eigenpair, k / m with the vector 1 / sqrt(m) at its
+    DOF, and the band is solved without them. Band diagonals that are zero in both are
+    dropped first (the band is the pencil's own half-bandwidth).
+    """
+    apart_k = np.zeros(0) if apart_k is None else np.asarray(apart_k, dtype=float)
+    apart_m = np.zeros(0) if apart_m is None else np.asarray(apart_m, dtype=float)
+    nc, na = kband.shape[0], len(apart_k)
+    if not 1 <= count <= nc + na:
+        raise ModelError(f"eigenpairs: count = {count} is not allowed: use 1 to {nc + na}")
+    used = [d for d in range(1, kband.shape[1]) if np.any(kband[:, d]) or np.any(mband[:, d])]
+    kd = max(used, default=1)
+    kband = np.ascontiguousarray(kband[:, : kd + 1])
+    mband = np.ascontiguousarray(mband[:, : kd + 1])
+    if nc < 2 or kd > DENSE_ABOVE * nc:
+        return _dense(*_dense_pencil(kband, mband, apart_k, apart_m), count)
+    values_alone = apart_k / apart_m
     order = np.argsort(values_alone, kind="stable")
-    alone, mass_alone, values_alone = alone[order], mass_alone[order], values_alone[order]
-    kband, mband = lower_band(k, kd, coupled), lower_band(m, kd, coupled)
-    nc = len(coupled)
+    values_alone = values_alone[order]
     values = np.empty(nc)
-    start = _start(nc)
     vectors = np.empty((count, nc))
     mvectors = np.empty((count, nc))
-    info, made = banded_eigenpairs(kband, mband, start, values, vectors, mvectors,
+    info, made = banded_eigenpairs(kband, mband, _start(nc), values, vectors, mvectors,
                                    values_alone)
     if info != 0:
         raise ModelError(f"banded eigenvalues: LAPACK info {info} (is the mass matrix "
@@ -93,21 +135,36 @@ def lowest_eigenpairs(k: np.ndarray, m: np.ndarray, count: int,
     lam_max = values[-1]
     values, vectors, mvectors = values[:made].copy(), vectors[:made], mvectors[:made]
     if np.max(np.abs(vectors @ mvectors.T - np.eye(made))) > ORTHOGONALITY:
-        return _dense(k, m, count, dofs)
+        return _dense(*_dense_pencil(kband, mband, apart_k, apart_m), count)
     residual = np.abs(band_product(kband, vectors) - values[:, np.newaxis] * mvectors).max(axis=1)
     bound = RESIDUAL * np.finfo(float).eps * lam_max * np.abs(mvectors).max(axis=1)
     if np.any(residual > bound):
-        return _dense(k, m, count, dofs)
-    if len(alone) == 0:
-        return values, vectors.T
+        return _dense(*_dense_pencil(kband, mband, apart_k, apart_m), count)
+    out = np.zeros((nc + na, count))
+    out[:nc, :made] = vectors.T
+    if na == 0:
+        return values, out
     # Merge the two ascending sets as the kernel counted them (the band's first on a tie).
     taken = count - made
     merged = np.concatenate([values, values_alone[:taken]])
+    out[nc + order[:taken], made + np.arange(taken)] = 1.0 / np.sqrt(apart_m[order[:taken]])
     rank = np.lexsort((np.concatenate([np.zeros(made), np.ones(taken)]), merged))
-    out = np.zeros((n, count))
-    out[rest, :made] = vectors.T
-    out[alone[:taken], made + np.arange(taken)] = 1.0 / np.sqrt(mass_alone[:taken])
     return merged[rank], out[:, rank]
+
+
+def _dense_pencil(kband: np.ndarray, mband: np.ndarray, apart_k: np.ndarray,
+                  apart_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The dense K and M of band_eigenpairs' pencil (the apart DOFs last)."""
+    nc, na = kband.shape[0], len(apart_k)
+    out = []
+    for band, alone in ((kband, apart_k), (mband, apart_m)):
+        a = np.zeros((nc + na, nc + na))
+        for d in range(band.shape[1]):
+            rows = np.arange(nc - d)
+            a[rows + d, rows] = a[rows, rows + d] = band[: nc - d, d]
+        a[nc + np.arange(na), nc + np.arange(na)] = alone
+        out.append(a)
+    return out[0], out[1]
 
 
 @lru_cache(maxsize=16)
@@ -118,12 +175,10 @@ def _start(n: int) -> np.ndarray:
     return start
 
 
-def _dense(k: np.ndarray, m: np.ndarray, count: int,
-           dofs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _dense(k: np.ndarray, m: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
     """lowest_eigenpairs by scipy's dense solver, with the band path's sign (each vector's
     largest component positive), so that neither path's vectors depend on which ran."""
-    block = np.ix_(dofs, dofs)
-    values, vectors = scipy.linalg.eigh(k[block], m[block], subset_by_index=(0, count - 1))
+    values, vectors = scipy.linalg.eigh(k, m, subset_by_index=(0, count - 1))
     big = np.abs(vectors).argmax(axis=0)
     vectors *= np.where(vectors[big, np.arange(count)] > 0.0, 1.0, -1.0)
     return values, vectors

@@ -18,7 +18,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .bandeig import lowest_eigenpairs
+from .bandeig import band_eigenpairs, band_product, lowest_eigenpairs, sub_band
 from .bat import Bat
 from .beam import BeamModel, assemble, node_positions, uniform_beam
 from .grip import Grip
@@ -47,8 +47,6 @@ class BatModal:
     impact_node: int
     hoop: HoopMode | None
     moi_kgm2: float  # the model's MOI about the pivot (rigid mode's generalised inertia)
-    K_full: np.ndarray  # noqa: N815 - beam + hoop stiffness, all DOFs
-    M_full: np.ndarray  # noqa: N815
     n_elements: int = 96  # the beam mesh's nominal element count (bat_modal's argument)
     shell: BarrelShell | None = None  # the barrel's shell modes (barrel_model = "shell")
     # Contact weights over the free DOFs (the shell's w_beam + sum psi_j h_j); None: the
@@ -56,9 +54,45 @@ class BatModal:
     contact_weights: np.ndarray | None = None
     n_modes: int = 60  # bat_modal's argument (the shell adds its modes to these)
     grip: Grip | None = None  # None: the rigid pin
+    # (K, M) over all DOFs where the model was solved on them (the ring hoop's); None: they
+    # are the beam's, the shell's diagonal and the grip's spring, made when asked for.
+    full: tuple[np.ndarray, np.ndarray] | None = None
     # What is derived from the model once and kept with it (batresponse's response maps):
     # the model is read-only, so what is made from it stays valid as long as it lives.
     derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @property
+    def K_full(self) -> np.ndarray:  # noqa: N802
+        """Beam (+ shell or hoop, + grip) stiffness over all DOFs, read-only."""
+        return self._full()[0]
+
+    @property
+    def M_full(self) -> np.ndarray:  # noqa: N802
+        """Beam (+ shell or hoop) mass over all DOFs, read-only."""
+        return self._full()[1]
+
+    @property
+    def n_dofs(self) -> int:
+        """Number of DOFs of the whole system (beam, shell or hoop), the pinned one included."""
+        extra = 1 if self.hoop is not None else 0 if self.shell is None else len(self.shell.modes)
+        return 2 * len(self.beam.x) + extra
+
+    def _full(self) -> tuple[np.ndarray, np.ndarray]:
+        """(K, M) over all DOFs: the model's own, or made from its parts once and kept."""
+        if self.full is not None:
+            return self.full
+        made = self.derived.get("full")
+        if made is None:
+            k, m = self.beam.K, self.beam.M
+            if self.shell is not None:
+                k, m = _with_shell(k, m, self.shell)
+            if self.grip is not None:
+                k = k.copy()
+                k[self.pivot_dof, self.pivot_dof] += self.grip.stiffness_N_m
+            for arr in (k, m):
+                arr.setflags(write=False)
+            made = self.derived.setdefault("full", (k, m))
+        return made
 
     @property
     def contact_phi(self) -> np.ndarray:
@@ -101,9 +135,9 @@ class BatModal:
         mode's kinetic energy (a mode is the beam's or one shell mode's: 0 or 1)."""
         out = np.zeros(len(self.omega))
         if self.shell is not None and self.shell.modes:
-            nbeam = self.beam.K.shape[0]
+            nbeam = 2 * len(self.beam.x)
             rows = np.searchsorted(self.free, nbeam + np.arange(len(self.shell.modes)))
-            mass = np.diag(self.M_full)[nbeam:]
+            mass = _shell_diagonals(self.shell)[1]
             share = mass[:, None] * self.shapes[rows] ** 2
             out = np.array([md.zeta for md in self.shell.modes]) @ share
             out[0] = 0.0
@@ -135,83 +169,112 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
     """bat_modal's model, built (the cache's miss path)."""
     x = node_positions(bat, n_elements, extra=(location_m,))
     beam = assemble(bat, x, base=uniform_beam(bat, n_elements))
-    ndof = beam.K.shape[0]
+    ndof = 2 * len(x)
     node = int(np.argmin(np.abs(x - location_m)))
-    pivot_node = int(np.argmin(np.abs(x - bat.pivot_m)))
-    hoop = None
-    shell = None
-    k_full, m_full = beam.K, beam.M
-    contact_global = 2 * node
-    if bat.hollow and bat.barrel_model == "shell":
-        shell = barrel_shell(bat, location_m)
-        k_full, m_full = _with_shell(beam.K, beam.M, shell)
-    elif bat.hollow and bat.barrel_model == "ring":
+    pivot_dof = 2 * int(np.argmin(np.abs(x - bat.pivot_m)))
+    if bat.hollow and bat.barrel_model == "ring":
         xs = np.linspace(0.0, bat.length_m, 861)
         hoop = hoop_mode(location_m, xs, bat.diameter(xs), bat.wall(xs), bat.material.E1,
                          bat.material.density)
-    if hoop is not None:
-        k_full = np.zeros((ndof + 1, ndof + 1))
-        m_full = np.zeros((ndof + 1, ndof + 1))
-        k_full[:ndof, :ndof] = beam.K
-        m_full[:ndof, :ndof] = beam.M
-        # The ovalisation moves no centre of mass: the ring's mass stays in the beam, and
-        # the hoop's kinetic energy is that of the relative motion h = w_contact - w_beam,
-        # 1/2 m (h')^2. In (w_beam, w_contact) that is the block m [[1, -1], [-1, 1]], so
-        # the bat's mass and MOI are unchanged by the hoop.
-        b, c = 2 * node, ndof
-        for (i, j), sign in (((b, b), 1.0), ((c, c), 1.0), ((b, c), -1.0), ((c, b), -1.0)):
-            m_full[i, j] += sign * hoop.mass_kg
-            k_full[i, j] += sign * hoop.stiffness_N_m
-        contact_global = ndof
-    pivot_dof = 2 * pivot_node
-    if grip is None:
-        free = np.concatenate([np.arange(pivot_dof), np.arange(pivot_dof + 1, k_full.shape[0])])
-    else:
-        k_full = k_full.copy()
-        k_full[pivot_dof, pivot_dof] += grip.stiffness_N_m
-        free = np.arange(k_full.shape[0])
-    # Exact rigid rotation about the pivot: w = x - x_p, theta = 1, hoop moves with the beam.
-    rigid_full = np.zeros(k_full.shape[0])
-    rigid_full[0:2 * len(x):2] = x - bat.pivot_m
-    rigid_full[1:2 * len(x):2] = 1.0
-    if hoop is not None:
-        rigid_full[ndof] = x[node] - bat.pivot_m
-    rigid = rigid_full[free]
-    # The pinned DOF's entry of the rigid shape is 0 (the pivot is a node): M's full matrix
-    # gives the free block's product without the block being formed.
-    moi = float(rigid_full @ m_full @ rigid_full)
+        if hoop is not None:  # None: off the barrel, the beam alone
+            return _with_hoop(bat, location_m, beam, hoop, node, pivot_dof, n_modes,
+                              n_elements, grip)
+    shell = barrel_shell(bat, location_m) if bat.hollow and bat.barrel_model == "shell" else None
     n_shell = 0 if shell is None else len(shell.modes)
+    # Solved on the beam's bands; the shell's DOFs (after the beam's) are coupled to nothing
+    # in K and M, each its own eigenpair (solved apart). K and M over all DOFs are made
+    # only if asked for (BatModal.K_full).
+    kband, mband = beam.k_band, beam.m_band
+    if grip is None:
+        beam_free = np.concatenate([np.arange(pivot_dof), np.arange(pivot_dof + 1, ndof)])
+    else:
+        beam_free = np.arange(ndof)
+        kband = kband.copy()
+        kband[pivot_dof, 0] += grip.stiffness_N_m
+    free = np.concatenate([beam_free, ndof + np.arange(n_shell)])
+    # Exact rigid rotation about the pivot: w = x - x_p, theta = 1 (the shell's relative
+    # coordinates stay 0).
+    rigid_beam = np.zeros(ndof)
+    rigid_beam[0::2] = x - bat.pivot_m
+    rigid_beam[1::2] = 1.0
+    moi = float(band_product(mband, rigid_beam[np.newaxis])[0] @ rigid_beam)
+    rigid = np.concatenate([rigid_beam[beam_free], np.zeros(n_shell)])
     count = min(n_modes + n_shell, len(free))
-    vals, vecs = _lowest_modes(k_full, m_full, count, free, 2 * node, hoop is not None, ndof)
-    vecs[:, 0] = rigid / np.sqrt(moi)
-    omega = np.sqrt(np.clip(vals, 0.0, None))
-    omega[0] = 0.0
-    contact = int(np.searchsorted(free, contact_global))
+    apart_k, apart_m = (None, None) if shell is None else _shell_diagonals(shell)
+    vals, vecs = band_eigenpairs(sub_band(kband, beam_free), sub_band(mband, beam_free), count,
+                                 apart_k, apart_m)
+    contact = int(np.searchsorted(free, 2 * node))
     weights = None
     if shell is not None:
         weights = np.zeros(len(free))
         weights[contact] = 1.0
-        weights[np.searchsorted(free, ndof + np.arange(n_shell))] = [
-            md.participation for md in shell.modes]
-    for arr in (free, vecs, omega, k_full, m_full, beam.x, beam.K, beam.M, beam.EI, beam.kGA,
-                *(() if weights is None else (weights,))):
+        weights[len(beam_free):] = [md.participation for md in shell.modes]
+    return _finished(BatModal(bat, location_m, beam, free, vecs, _omega(vals), contact,
+                              pivot_dof, node, None, moi, n_elements, shell=shell,
+                              contact_weights=weights, n_modes=n_modes, grip=grip), rigid)
+
+
+def _omega(vals: np.ndarray) -> np.ndarray:
+    """The modes' circular frequencies (rad/s) from their eigenvalues, the rigid one 0."""
+    omega = np.sqrt(np.clip(vals, 0.0, None))
+    omega[0] = 0.0
+    return omega
+
+
+def _finished(modal: BatModal, rigid: np.ndarray) -> BatModal:
+    """modal with its rigid mode made exact (rigid over the free DOFs, M-normalised) and
+    its arrays read-only."""
+    modal.shapes[:, 0] = rigid / np.sqrt(modal.moi_kgm2)
+    for arr in (modal.free, modal.shapes, modal.omega,
+                *(() if modal.contact_weights is None else (modal.contact_weights,)),
+                *(() if modal.full is None else modal.full)):
         arr.setflags(write=False)
-    return BatModal(bat, location_m, beam, free, vecs, omega, contact, pivot_dof, node, hoop,
-                    moi, k_full, m_full, n_elements, shell=shell, contact_weights=weights,
-                    n_modes=n_modes, grip=grip)
+    return modal
 
 
-def _lowest_modes(k_full: np.ndarray, m_full: np.ndarray, count: int, free: np.ndarray,
-                  contact_w: int, hoop: bool, n_beam: int) -> tuple[np.ndarray, np.ndarray]:
+def _with_hoop(bat: Bat, location_m: float, beam: BeamModel, hoop: HoopMode, node: int,
+               pivot_dof: int, n_modes: int, n_elements: int, grip: Grip | None) -> BatModal:
+    """bat_modal's model of a hollow bat with the ring hoop (barrel_model = "ring")."""
+    ndof = 2 * len(beam.x)
+    k_full = np.zeros((ndof + 1, ndof + 1))
+    m_full = np.zeros((ndof + 1, ndof + 1))
+    k_full[:ndof, :ndof] = beam.K
+    m_full[:ndof, :ndof] = beam.M
+    # The ovalisation moves no centre of mass: the ring's mass stays in the beam, and
+    # the hoop's kinetic energy is that of the relative motion h = w_contact - w_beam,
+    # 1/2 m (h')^2. In (w_beam, w_contact) that is the block m [[1, -1], [-1, 1]], so
+    # the bat's mass and MOI are unchanged by the hoop.
+    b, c = 2 * node, ndof
+    for (i, j), sign in (((b, b), 1.0), ((c, c), 1.0), ((b, c), -1.0), ((c, b), -1.0)):
+        m_full[i, j] += sign * hoop.mass_kg
+        k_full[i, j] += sign * hoop.stiffness_N_m
+    if grip is None:
+        free = np.concatenate([np.arange(pivot_dof), np.arange(pivot_dof + 1, ndof + 1)])
+    else:
+        k_full[pivot_dof, pivot_dof] += grip.stiffness_N_m
+        free = np.arange(ndof + 1)
+    # Exact rigid rotation about the pivot: w = x - x_p, theta = 1, hoop moves with the beam.
+    rigid_full = np.zeros(ndof + 1)
+    rigid_full[0:ndof:2] = beam.x - bat.pivot_m
+    rigid_full[1:ndof:2] = 1.0
+    rigid_full[ndof] = beam.x[node] - bat.pivot_m
+    # The pinned DOF's entry of the rigid shape is 0 (the pivot is a node): M's full matrix
+    # gives the free block's product without the block being formed.
+    moi = float(rigid_full @ m_full @ rigid_full)
+    count = min(n_modes, len(free))
+    vals, vecs = _hoop_modes(k_full, m_full, count, free, 2 * node)
+    return _finished(BatModal(bat, location_m, beam, free, vecs, _omega(vals),
+                              int(np.searchsorted(free, ndof)), pivot_dof, node, hoop, moi,
+                              n_elements, n_modes=n_modes, grip=grip, full=(k_full, m_full)),
+                     rigid_full[free])
+
+
+def _hoop_modes(k_full: np.ndarray, m_full: np.ndarray, count: int, free: np.ndarray,
+                contact_w: int) -> tuple[np.ndarray, np.ndarray]:
     """The free DOFs' pencil's lowest `count` eigenvalues ((rad/s)^2) and M-normalised
-    vectors (over free), solved on its band: the shell modes' DOFs (from n_beam on) are
-    their own eigenpairs, solved apart; the hoop's DOF (the last) is coupled only to w at
-    the contact, so it is solved next to that DOF (half-bandwidth 4), not at the end (a
+    vectors (over free), solved on its band: the hoop's DOF (the last) is coupled only to w
+    at the contact, so it is solved next to that DOF (half-bandwidth 4), not at the end (a
     full band)."""
-    if not hoop:
-        # The shell modes' DOFs (after the beam's) are coupled to nothing in K and M.
-        apart = np.flatnonzero(free >= n_beam)
-        return lowest_eigenpairs(k_full, m_full, count, dofs=free, apart=apart)
     place = np.arange(len(free), dtype=float)
     place[-1] = np.searchsorted(free, contact_w) + 0.5
     order = np.argsort(place)
@@ -238,6 +301,13 @@ def _barrel(bat: Bat) -> tuple[tuple[float, float], Cylinder]:
                                  mat.density, mat.nu12)
 
 
+def _shell_diagonals(shell: BarrelShell) -> tuple[np.ndarray, np.ndarray]:
+    """The shell DOFs' K and M: M_j omega_j^2 and M_j (N/m, kg), one per mode."""
+    mass = np.array([md.mass_kg for md in shell.modes])
+    omega = 2.0 * np.pi * np.array([md.freq_hz for md in shell.modes])
+    return mass * omega**2, mass
+
+
 def _with_shell(k_beam: np.ndarray, m_beam: np.ndarray,
                 shell: BarrelShell) -> tuple[np.ndarray, np.ndarray]:
     """Beam K, M with one DOF per shell mode appended, uncoupled: M_j and M_j omega_j^2.
@@ -247,12 +317,11 @@ def _with_shell(k_beam: np.ndarray, m_beam: np.ndarray,
     rotation leaves them at 0.
     """
     nbeam, ns = k_beam.shape[0], len(shell.modes)
-    mass = np.array([md.mass_kg for md in shell.modes])
-    omega = 2.0 * np.pi * np.array([md.freq_hz for md in shell.modes])
+    stiffness, mass = _shell_diagonals(shell)
     k_full = np.zeros((nbeam + ns, nbeam + ns))
     m_full = np.zeros_like(k_full)
     k_full[:nbeam, :nbeam] = k_beam
     m_full[:nbeam, :nbeam] = m_beam
-    k_full[nbeam:, nbeam:] = np.diag(mass * omega**2)
+    k_full[nbeam:, nbeam:] = np.diag(stiffness)
     m_full[nbeam:, nbeam:] = np.diag(mass)
     return k_full, m_full

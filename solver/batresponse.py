@@ -183,19 +183,18 @@ def response_maps(modal: BatModal) -> ResponseMaps:
 
 def _maps(modal: BatModal) -> ResponseMaps:
     """response_maps, computed."""
-    p = modal.pivot_dof
     free = modal.free
     nm = len(modal.omega)
-    nbeam = modal.beam.K.shape[0]
-    full_shapes = np.zeros((modal.K_full.shape[0], nm))
+    nbeam = 2 * len(modal.beam.x)
+    full_shapes = np.zeros((modal.n_dofs, nm))
     full_shapes[free] = modal.shapes
     mom = moment_matrix(modal) @ full_shapes[:nbeam]  # (n_nodes, nm)
     outer, inner = _fibre_factors(modal.bat, modal.beam.x, modal.n_elements)
     stress = mom * outer[:, None]
     core = mom * inner[:, None]
     if modal.grip is None:
-        pivot = (modal.K_full[p, free] @ modal.shapes, np.zeros(nm),
-                 modal.M_full[p, free] @ modal.shapes)
+        pivot = (_pivot_row(modal, 0) @ modal.shapes, np.zeros(nm),
+                 _pivot_row(modal, 1) @ modal.shapes)
         damped = None
     else:
         # The grip's force on the bat: -k w_p - c w_p'.
@@ -207,6 +206,22 @@ def _maps(modal: BatModal) -> ResponseMaps:
     for arr in (*pivot, stress, core, stress_t, core_t):
         arr.setflags(write=False)
     return ResponseMaps(*pivot, stress, core, damped, modal.target(0.0), stress_t, core_t)
+
+
+def _pivot_row(modal: BatModal, which: int) -> np.ndarray:
+    """K's (which 0) or M's (1) row at the pinned DOF over the free DOFs: K_full[p, free]'s
+    entries to the bit, from the beam's band where the model was solved on it (the pivot's
+    row couples only to beam DOFs)."""
+    if modal.full is not None:
+        return modal.full[which][modal.pivot_dof, modal.free]
+    band = modal.beam.k_band if which == 0 else modal.beam.m_band
+    p, kd, free = modal.pivot_dof, band.shape[1] - 1, modal.free
+    row = np.zeros(len(free))
+    for j in range(max(p - kd, 0), min(p + kd, band.shape[0] - 1) + 1):
+        at = int(np.searchsorted(free, j))
+        if at < len(free) and free[at] == j:
+            row[at] = band[min(p, j), abs(p - j)]
+    return row
 
 
 def swing_target(modal: BatModal, omega_rad_s: float) -> ModalTarget:

@@ -9,7 +9,8 @@ section over the element (flexibilities averaged for EI and kGA, masses for rhoA
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -21,17 +22,52 @@ from .section import gauss_points_between, section
 
 @dataclass(frozen=True)
 class BeamModel:
-    """Assembled beam: node positions (m), global K (N/m, ...) and M (kg, ...) matrices."""
+    """Assembled beam: node positions (m), element properties and matrices; the global K
+    (N/m, ...) and M (kg, ...) and their lower bands, each summed when first asked for."""
 
     x: np.ndarray  # (n_nodes,)
-    K: np.ndarray  # noqa: N815 - (2n, 2n)
-    M: np.ndarray  # noqa: N815 - (2n, 2n)
     EI: np.ndarray  # noqa: N815 - (n_elements,) N m^2
     kGA: np.ndarray  # noqa: N815 - (n_elements,) N
-    # The (n_elements, 4, 4) element stiffness and mass matrices that K and M sum; None
-    # for a model made without them.
-    k_el: np.ndarray | None = None
-    m_el: np.ndarray | None = None
+    k_el: np.ndarray  # (n_elements, 4, 4) element stiffnesses, element e's at DOF 2e
+    m_el: np.ndarray  # (n_elements, 4, 4) element masses
+    point_masses: tuple[tuple[int, float], ...] = ()  # (node, kg) lumped on w
+    _made: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @property
+    def K(self) -> np.ndarray:  # noqa: N802
+        """(2n, 2n) global stiffness, read-only."""
+        return self._get("K", lambda: _summed(len(self.x), self.k_el))
+
+    @property
+    def M(self) -> np.ndarray:  # noqa: N802
+        """(2n, 2n) global mass with the point masses, read-only."""
+        return self._get("M", lambda: self._with_masses(_summed(len(self.x), self.m_el), 2))
+
+    @property
+    def k_band(self) -> np.ndarray:
+        """(2n, 4) K's lower band, band[j, d] = K[j + d, j], read-only (K's entries to the bit)."""
+        return self._get("k_band", lambda: _banded(len(self.x), self.k_el))
+
+    @property
+    def m_band(self) -> np.ndarray:
+        """(2n, 4) M's lower band, read-only (M's entries to the bit)."""
+        return self._get("m_band", lambda: self._with_masses(_banded(len(self.x), self.m_el), 1))
+
+    def _with_masses(self, a: np.ndarray, dims: int) -> np.ndarray:
+        """a (M, or its band: dims 2 or 1 index its diagonal) with the point masses added on
+        w, after the elements' sum (as an element loop followed by them would)."""
+        for i, mass in self.point_masses:
+            a[(2 * i, 2 * i) if dims == 2 else (2 * i, 0)] += mass
+        return a
+
+    def _get(self, key: str, make: Callable[[], np.ndarray]) -> np.ndarray:
+        """The array `key`, made (read-only) on first use and kept."""
+        arr = self._made.get(key)
+        if arr is None:
+            arr = make()
+            arr.setflags(write=False)
+            arr = self._made.setdefault(key, arr)
+        return arr
 
 
 @dataclass(frozen=True)
@@ -128,54 +164,27 @@ def element_properties(bat: Bat, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarr
 
 
 def assemble(bat: Bat, x_nodes: np.ndarray, base: BeamModel | None = None) -> BeamModel:
-    """Global stiffness and mass of the bat on nodes x (m), with its point masses.
+    """The bat's beam on nodes x (m), with its point masses: element properties and
+    matrices now, the global K and M (and bands) when asked for.
 
-    base: a model of the same bat on other nodes (with its element matrices); the elements
-    the two meshes share are taken from it instead of being integrated again, and where the
-    meshes differ in one run of elements (an impact location's mesh against the uniform
-    one) only the nodes of that run are summed again, the rest of K and M copied.
+    base: a model of the same bat on other nodes; the elements the two meshes share are
+    taken from it instead of being integrated again (an impact location's mesh differs
+    from the uniform one in the one or two elements around it).
     """
-    n = len(x_nodes)
     a, b = x_nodes[:-1], x_nodes[1:]
-    if base is None or base.k_el is None:
+    if base is None:
         ei, kga, k_el, m_el = element_properties(bat, a, b)
-        k_glob, m_glob = _summed(n, k_el), _summed(n, m_el)
-        for i, mass in _point_masses(bat, x_nodes):
-            m_glob[2 * i, 2 * i] += mass
-        return BeamModel(x_nodes, k_glob, m_glob, ei, kga, k_el, m_el)
-    j = np.minimum(np.searchsorted(base.x, a), len(base.x) - 2)
-    fresh = np.flatnonzero((base.x[j] != a) | (base.x[j + 1] != b))
-    ei, kga, k_el, m_el = (base.EI[j], base.kGA[j], base.k_el[j], base.m_el[j])
-    if len(fresh):
-        for whole, part in zip((ei, kga, k_el, m_el),
-                               element_properties(bat, a[fresh], b[fresh]), strict=True):
-            whole[fresh] = part
-    shift = n - len(base.x)
-    e = np.arange(n - 1)
-    one_run = (len(fresh) == 0 and shift == 0) or (
-        len(fresh) > 0 and fresh[-1] - fresh[0] == len(fresh) - 1
-        and np.all(j[: fresh[0]] == e[: fresh[0]])
-        and np.all(j[fresh[-1] + 1:] == e[fresh[-1] + 1:] - shift))
-    if not one_run:
-        k_glob, m_glob = _summed(n, k_el), _summed(n, m_el)
-        for i, mass in _point_masses(bat, x_nodes):
-            m_glob[2 * i, 2 * i] += mass
-        return BeamModel(x_nodes, k_glob, m_glob, ei, kga, k_el, m_el)
-    if len(fresh) == 0:
-        return BeamModel(x_nodes, base.K.copy(), base.M.copy(), ei, kga, k_el, m_el)
-    first, last = int(fresh[0]), int(fresh[-1])
-    changed = [i for i, _ in _point_masses(bat, x_nodes) if first <= i <= last + 1]
-    k_glob = _patched(base.K, k_el, first, last, shift)
-    m_glob = _patched(base.M, m_el, first, last, shift)
-    for i, mass in _point_masses(bat, x_nodes):
-        if i in changed:
-            m_glob[2 * i, 2 * i] += mass
-    return BeamModel(x_nodes, k_glob, m_glob, ei, kga, k_el, m_el)
-
-
-def _point_masses(bat: Bat, x_nodes: np.ndarray) -> list[tuple[int, float]]:
-    """(node, kg) of each of the bat's point masses: the node nearest it."""
-    return [(int(np.argmin(np.abs(x_nodes - p.x_m))), p.mass_kg) for p in bat.point_masses]
+    else:
+        j = np.minimum(np.searchsorted(base.x, a), len(base.x) - 2)
+        fresh = np.flatnonzero((base.x[j] != a) | (base.x[j + 1] != b))
+        ei, kga, k_el, m_el = (base.EI[j], base.kGA[j], base.k_el[j], base.m_el[j])
+        if len(fresh):
+            for whole, part in zip((ei, kga, k_el, m_el),
+                                   element_properties(bat, a[fresh], b[fresh]), strict=True):
+                whole[fresh] = part
+    masses = tuple((int(np.argmin(np.abs(x_nodes - p.x_m))), p.mass_kg)
+                   for p in bat.point_masses)
+    return BeamModel(x_nodes, ei, kga, k_el, m_el, masses)
 
 
 def _summed(n: int, blocks: np.ndarray) -> np.ndarray:
@@ -190,31 +199,18 @@ def _summed(n: int, blocks: np.ndarray) -> np.ndarray:
     return out
 
 
-def _patched(whole: np.ndarray, blocks: np.ndarray, first: int, last: int,
-             shift: int) -> np.ndarray:
-    """A mesh's (2n, 2n) sum of its element blocks, from another mesh's sum `whole` that
-    has the same elements except the run first..last (whose elements after it are
-    numbered `shift` lower there).
+# The lower triangle of a 4x4 block as (row, column) pairs: entry (r, c), r >= c, lands at
+# band[2e + c, r - c].
+_LOWER = np.array([(r, c) for r in range(4) for c in range(r + 1)])
 
-    The nodes first..last + 1 touch the run; every other node's rows and columns are
-    whole's. Those nodes' entries are the sums of the run's elements and its two
-    neighbours, which is the same two terms per entry, in either order, as _summed adds.
-    """
-    n = blocks.shape[0] + 1
-    lo, hi = 2 * first, 2 * (last + 2)  # the touched nodes' DOFs
-    out = np.zeros((2 * n, 2 * n))
-    out[:lo, :lo] = whole[:lo, :lo]
-    out[hi:, hi:] = whole[hi - 2 * shift:, hi - 2 * shift:]
-    e0, e1 = max(first - 1, 0), min(last + 1, n - 2)  # the run and its neighbours
-    a0, a1 = 2 * e0, 2 * (e1 + 2)
-    local = np.zeros((a1 - a0, a1 - a0))
-    for e in range(e0, e1 + 1):
-        r = 2 * (e - e0)
-        local[r:r + 4, r:r + 4] += blocks[e]
-    # The neighbours' outer nodes are not touched nodes: their diagonal blocks in local
-    # lack the element beyond, and stay whole's.
-    out[lo:hi, a0:a1] = local[lo - a0:hi - a0]
-    out[a0:a1, lo:hi] = local[:, lo - a0:hi - a0]
+
+def _banded(n: int, blocks: np.ndarray) -> np.ndarray:
+    """(2n, 4) lower band of _summed(n, blocks): the same two terms per entry, to the bit."""
+    out = np.zeros((2 * n, 4))
+    r, c = _LOWER[:, 0], _LOWER[:, 1]
+    for first in (0, 1):  # even elements, then odd: no entry twice in one pass
+        e = np.arange(first, n - 1, 2)[:, None]
+        out[2 * e + c, r - c] += blocks[first::2][:, r, c]
     return out
 
 
@@ -223,7 +219,7 @@ def uniform_beam(bat: Bat, n_elements: int) -> BeamModel:
     """assemble's model on node_positions(bat, n_elements), read-only, kept per bat: the
     base that each impact location's mesh is assembled from (bat_modal)."""
     model = assemble(bat, node_positions(bat, n_elements))
-    for arr in (model.x, model.K, model.M, model.EI, model.kGA, model.k_el, model.m_el):
+    for arr in (model.x, model.EI, model.kGA, model.k_el, model.m_el):
         arr.setflags(write=False)
     return model
 

@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from solver.bandeig import lower_band
+from solver.bandeig_kernels import half_bandwidth
 from solver.bat import load_bat
 from solver.beam import (
     assemble,
@@ -103,9 +105,9 @@ def test_mass_matrix_carries_the_bat_mass() -> None:
 
 @pytest.mark.parametrize("name", ["ash", "aluminum"])
 def test_a_locations_mesh_from_the_uniform_one_is_assembled_to_the_bit(name: str) -> None:
-    """assemble(base=uniform_beam) copies the uniform mesh's elements and sums only the
-    location's run again: K, M and the element arrays are those of a whole assembly, to the
-    bit (every entry is the same two terms), at a point inside an element, on a grid node,
+    """assemble(base=uniform_beam) copies the uniform mesh's elements and integrates only the
+    location's run again: K, M, their bands and the element arrays are those of a whole
+    assembly, to the bit, at a point inside an element, on a grid node,
     near one (which the mesh then drops), at the pivot and at the barrel's end; aluminum has
     point masses at the knob and the end cap."""
     bat = load_bat(name)
@@ -118,6 +120,10 @@ def test_a_locations_mesh_from_the_uniform_one_is_assembled_to_the_bit(name: str
                      (patched.kGA, whole.kGA), (patched.k_el, whole.k_el),
                      (patched.m_el, whole.m_el)):
             assert np.array_equal(a, b), loc
+        # The bands the modes are solved on are K's and M's own entries, to the bit.
+        assert np.array_equal(patched.k_band, lower_band(whole.K, 3))
+        assert np.array_equal(patched.m_band, lower_band(whole.M, 3))
+        assert half_bandwidth(whole.K, np.arange(len(whole.K))) == 3
 
 
 def test_element_matrices_are_the_written_out_entries() -> None:
