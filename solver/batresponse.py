@@ -118,7 +118,8 @@ def _uniform_fibre_factors(bat: Bat, n_elements: int) -> tuple[np.ndarray, ...]:
 def _fibre_pair(bat: Bat, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(outermost layer's, core's) fibre_factor at x, the section and layers made once."""
     # Made once for both layers: a braided sleeve's moduli cost ~12 ms at the beam's nodes.
-    sec, stack = section(bat, x), layers(bat, x)
+    stack = layers(bat, x)
+    sec = section(bat, x, stack=stack)
     return fibre_factor(bat, x, sec=sec, stack=stack), fibre_factor(bat, x, 0, sec, stack)
 
 

@@ -120,12 +120,14 @@ def layers(bat: Bat, x: np.ndarray, discrete: bool = False) -> list[Layer]:
     return [core, *sleeve_layers[::-1]]
 
 
-def section(bat: Bat, x: np.ndarray, discrete: bool = False) -> Section:
-    """Section properties of the bat at x (m from the knob), summed over layers."""
+def section(bat: Bat, x: np.ndarray, discrete: bool = False,
+            stack: list[Layer] | None = None) -> Section:
+    """Section properties of the bat at x (m from the knob), summed over layers (stack:
+    layers(bat, x, discrete) if already made)."""
     x = np.asarray(x, dtype=float)
     zero = np.zeros_like(x)
     a_sum, i_sum, ra, ri, ei, kga = (zero.copy() for _ in range(6))
-    for layer in layers(bat, x, discrete):
+    for layer in layers(bat, x, discrete) if stack is None else stack:
         area, inertia = annulus(layer.r_outer, layer.r_inner)
         ratio = np.divide(layer.r_inner, layer.r_outer, out=zero.copy(), where=layer.r_outer > 0)
         a_sum += area
