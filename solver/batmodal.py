@@ -28,7 +28,8 @@ from .target import ModalTarget
 
 SWING_POINT_FROM_END_M = 0.150  # swing speed is measured 6 in from the barrel end
 # Modal models kept per process, keyed by the frozen bat and the location: a session's shots
-# and a study's worker revisit the same points (each model ~0.7 MB).
+# and a study's worker revisit the same points (each model ~0.3-0.4 MB with its response
+# maps; K and M over all DOFs, ~0.6 MB more, only if asked for).
 CACHE_SIZE = 32
 
 
