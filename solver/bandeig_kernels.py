@@ -57,14 +57,20 @@ def _ptr(typingctx, arr):  # noqa: ANN001, ANN202 - numba's intrinsic protocol
 
 @numba.njit(cache=True, nogil=True)
 def band_matvec(band: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """out = A x, A symmetric given by its lower band (band[j, d] = A[j + d, j])."""
+    """out = A x, A symmetric given by its lower band (band[j, d] = A[j + d, j]).
+
+    Row by row, each row's sum in a register: its diagonal term, then the columns left of
+    it, then right of it, each in ascending column (the order a column-by-column loop adds
+    them in, so the sum is that loop's to the bit, without its chain through memory).
+    """
     n, w = band.shape
-    for j in range(n):
-        out[j] = band[j, 0] * x[j]
-    for j in range(n):
-        for d in range(1, min(w, n - j)):
-            out[j + d] += band[j, d] * x[j]
-            out[j] += band[j, d] * x[j + d]
+    for i in range(n):
+        acc = band[i, 0] * x[i]
+        for d in range(min(w - 1, i), 0, -1):
+            acc += band[i - d, d] * x[i - d]
+        for d in range(1, min(w, n - i)):
+            acc += band[i, d] * x[i + d]
+        out[i] = acc
 
 
 @numba.njit(cache=True, nogil=True)
@@ -174,21 +180,32 @@ def band_solve(g: np.ndarray, ipiv: np.ndarray, kd: int, b: np.ndarray) -> None:
             b[p], b[j] = b[j], b[p]
         for i in range(1, min(kd, n - 1 - j) + 1):
             b[j + i] -= g[j, diag + i] * b[j]
-    for j in range(n - 1, -1, -1):
-        b[j] /= g[j, diag]
-        for i in range(1, min(diag, j) + 1):
-            b[j - i] -= g[j, diag - i] * b[j]
+    # Back substitution row by row, U[k, j] = g[j, diag + k - j]: each row's sum in a
+    # register, its terms from the farthest column in, the order in which a column-by-
+    # column sweep (dgbtrs's) subtracts them, so the result is that sweep's to the bit.
+    for k in range(n - 1, -1, -1):
+        acc = b[k]
+        for j in range(min(k + diag, n - 1), k, -1):
+            acc -= g[j, diag + k - j] * b[j]
+        b[k] = acc / g[k, diag]
 
 
 @numba.njit(cache=True, nogil=True)
-def half_bandwidth(a: np.ndarray) -> int:
-    """The largest |i - j| over the nonzero entries of the square matrix a."""
-    n = a.shape[0]
+def half_bandwidth(a: np.ndarray, dofs: np.ndarray) -> int:
+    """The largest |i - j| over the nonzero entries of a[dofs][:, dofs] (a square, dofs
+    (n,) int64 indices into it), read in place."""
+    n = dofs.shape[0]
     kd = 0
-    for i in range(n):
-        for j in range(n):
-            if a[i, j] != 0.0:
-                kd = max(kd, abs(i - j))
+    for i in range(n):  # row i's farthest nonzeros, sought from both ends inwards
+        row = dofs[i]
+        for j in range(i - kd):
+            if a[row, dofs[j]] != 0.0:
+                kd = i - j
+                break
+        for j in range(n - 1, i + kd, -1):
+            if a[row, dofs[j]] != 0.0:
+                kd = j - i
+                break
     return kd
 
 
@@ -231,14 +248,25 @@ def band_lu(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float) -> None:
 
 @numba.njit(cache=True, nogil=True)
 def banded_eigenpairs(kband: np.ndarray, mband: np.ndarray, start: np.ndarray,
-                      values: np.ndarray, vectors: np.ndarray, mvectors: np.ndarray) -> int:
+                      values: np.ndarray, vectors: np.ndarray, mvectors: np.ndarray,
+                      others: np.ndarray) -> tuple[int, int]:
     """values (n,): all eigenvalues of (K, M), ascending; vectors, mvectors (count, n): the
-    lowest count's M-normalised eigenvectors and M times them. Returns LAPACK's info.
+    M-normalised eigenvectors, and M times them, of those of the lowest count eigenvalues
+    of values and others together that are the pencil's (others: (n_o,) ascending, the
+    eigenvalues of DOFs solved apart). Returns (LAPACK's info, how many vectors were made:
+    the first rows of vectors).
 
     One entry point for both steps: a process loads each cached kernel it calls, ~3 ms
     apiece, and this is the only one the Python side needs.
     """
     info = pencil_eigenvalues(kband, mband, values)
-    if info == 0:
-        inverse_iteration(kband, mband, values[: vectors.shape[0]], start, vectors, mvectors)
-    return info
+    if info != 0:
+        return info, 0
+    mine, theirs = 0, 0  # the merge of values and others, up to count
+    while mine + theirs < vectors.shape[0]:
+        if theirs < others.shape[0] and others[theirs] < values[mine]:
+            theirs += 1
+        else:
+            mine += 1
+    inverse_iteration(kband, mband, values[:mine], start, vectors[:mine], mvectors[:mine])
+    return info, mine

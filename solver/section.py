@@ -120,12 +120,14 @@ def layers(bat: Bat, x: np.ndarray, discrete: bool = False) -> list[Layer]:
     return [core, *sleeve_layers[::-1]]
 
 
-def section(bat: Bat, x: np.ndarray, discrete: bool = False) -> Section:
-    """Section properties of the bat at x (m from the knob), summed over layers."""
+def section(bat: Bat, x: np.ndarray, discrete: bool = False,
+            stack: list[Layer] | None = None) -> Section:
+    """Section properties of the bat at x (m from the knob), summed over layers (stack:
+    layers(bat, x, discrete) if already made)."""
     x = np.asarray(x, dtype=float)
     zero = np.zeros_like(x)
     a_sum, i_sum, ra, ri, ei, kga = (zero.copy() for _ in range(6))
-    for layer in layers(bat, x, discrete):
+    for layer in layers(bat, x, discrete) if stack is None else stack:
         area, inertia = annulus(layer.r_outer, layer.r_inner)
         ratio = np.divide(layer.r_inner, layer.r_outer, out=zero.copy(), where=layer.r_outer > 0)
         a_sum += area
@@ -148,8 +150,17 @@ def _legendre(order: int) -> tuple[np.ndarray, np.ndarray]:
 
 def gauss_points(edges: np.ndarray, order: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre points and weights (m) on every interval between sorted edges."""
+    return gauss_points_between(edges[:-1], edges[1:], order)
+
+
+def gauss_points_between(a: np.ndarray, b: np.ndarray,
+                         order: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre points and weights (m) on the intervals (a[i], b[i]), `order` each.
+
+    An interval's points depend on its own ends alone, so a subset of a mesh's intervals
+    gets the same points (to the bit) as the whole mesh does.
+    """
     xi, wi = _legendre(order)
-    a, b = edges[:-1], edges[1:]
     half = 0.5 * (b - a)
     mid = 0.5 * (a + b)
     x = (mid[:, None] + half[:, None] * xi[None, :]).ravel()
