@@ -134,7 +134,7 @@ def band_eigenpairs(kband: np.ndarray, mband: np.ndarray, count: int,
                          "positive definite?)")
     lam_max = values[-1]
     values, vectors, mvectors = values[:made].copy(), vectors[:made], mvectors[:made]
-    if np.max(np.abs(vectors @ mvectors.T - np.eye(made))) > ORTHOGONALITY:
+    if made and np.max(np.abs(vectors @ mvectors.T - np.eye(made))) > ORTHOGONALITY:
         return _dense(*_dense_pencil(kband, mband, apart_k, apart_m), count)
     residual = np.abs(band_product(kband, vectors) - values[:, np.newaxis] * mvectors).max(axis=1)
     bound = RESIDUAL * np.finfo(float).eps * lam_max * np.abs(mvectors).max(axis=1)

@@ -264,7 +264,7 @@ def banded_eigenpairs(kband: np.ndarray, mband: np.ndarray, start: np.ndarray,
         return info, 0
     mine, theirs = 0, 0  # the merge of values and others, up to count
     while mine + theirs < vectors.shape[0]:
-        if theirs < others.shape[0] and others[theirs] < values[mine]:
+        if theirs < others.shape[0] and (mine == values.shape[0] or others[theirs] < values[mine]):
             theirs += 1
         else:
             mine += 1

@@ -226,7 +226,9 @@ def _finished(modal: BatModal, rigid: np.ndarray) -> BatModal:
     """modal with its rigid mode made exact (rigid over the free DOFs, M-normalised) and
     its arrays read-only."""
     modal.shapes[:, 0] = rigid / np.sqrt(modal.moi_kgm2)
-    for arr in (modal.free, modal.shapes, modal.omega,
+    beam = modal.beam
+    for arr in (modal.free, modal.shapes, modal.omega, beam.x, beam.EI, beam.kGA, beam.k_el,
+                beam.m_el,
                 *(() if modal.contact_weights is None else (modal.contact_weights,)),
                 *(() if modal.full is None else modal.full)):
         arr.setflags(write=False)

@@ -23,7 +23,7 @@ import numpy as np
 from .bat import Bat
 from .batmodal import CACHE_SIZE, BatModal
 from .batresponse_kernels import complex_mode_history, pinned_response
-from .beam import element_stiffnesses, uniform_beam
+from .beam import uniform_beam
 from .section import Layer, Section, layers, section
 from .target import ModalTarget
 
@@ -54,8 +54,6 @@ def moment_matrix(modal: BatModal) -> np.ndarray:
     n = len(x)
     out = np.zeros((n, 2 * n))
     ke = modal.beam.k_el
-    if ke is None:
-        ke = element_stiffnesses(np.diff(x), modal.beam.EI, modal.beam.kGA)
     # Row e takes element e-1's right-end row, then minus element e's left-end row (the
     # moment on its left end, sign to internal moment): in that order, as an element loop
     # would add them. The rows of one element are written at once, through a strided view
@@ -112,7 +110,10 @@ def _fibre_factors(bat: Bat, x: np.ndarray, n_elements: int) -> tuple[np.ndarray
 def _uniform_fibre_factors(bat: Bat, n_elements: int) -> tuple[np.ndarray, ...]:
     """The nodes of the bat's uniform mesh of n_elements and the fibre factors there."""
     x = uniform_beam(bat, n_elements).x
-    return (x, *_fibre_pair(bat, x))
+    outer, core = _fibre_pair(bat, x)
+    for arr in (outer, core):  # kept: read-only, as the x beside them
+        arr.setflags(write=False)
+    return x, outer, core
 
 
 def _fibre_pair(bat: Bat, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

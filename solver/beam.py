@@ -214,7 +214,13 @@ def _banded(n: int, blocks: np.ndarray) -> np.ndarray:
     return out
 
 
-@lru_cache(maxsize=8)
+# Bats whose uniform mesh is kept: as many as batmodal keeps models of (its CACHE_SIZE), so
+# that a worker cycling through more bats than this cache holds does not assemble the
+# whole mesh again at each new location (~50 kB an entry while nothing reads its K or M).
+UNIFORM_BATS = 32
+
+
+@lru_cache(maxsize=UNIFORM_BATS)
 def uniform_beam(bat: Bat, n_elements: int) -> BeamModel:
     """assemble's model on node_positions(bat, n_elements), read-only, kept per bat: the
     base that each impact location's mesh is assembled from (bat_modal)."""

@@ -249,3 +249,31 @@ def test_band_kernels_sum_in_the_column_sweeps_order() -> None:
             ref[j - i] -= g[j, diag - i] * ref[j]
     band_solve(g, ipiv, kd, b)
     assert np.array_equal(b, ref)
+
+
+def _chain(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A fixed-free chain of n unit springs and masses: K tridiagonal, M the identity."""
+    k = 2.0 * np.eye(n) - np.eye(n, k=1) - np.eye(n, k=-1)
+    k[-1, -1] = 1.0
+    return k, np.eye(n)
+
+
+@pytest.mark.parametrize("where", ["above", "below"])
+def test_apart_dofs_at_either_end_of_the_spectrum(where: str) -> None:
+    """Apart DOFs above every band eigenvalue with all pairs asked for (the merge runs past
+    the band's last value), and one below all of them with one pair asked for (the band
+    makes no vector): both still the pencil's lowest pairs, as eigh gives them."""
+    n = 20
+    kb, mb = _chain(n)
+    k = np.zeros((n + 2, n + 2))
+    m = np.zeros((n + 2, n + 2))
+    k[:n, :n], m[:n, :n] = kb, mb
+    top = 4.0  # the chain's eigenvalues lie in (0, 4)
+    apart_k = (2.0 * top, 3.0 * top) if where == "above" else (1e-3, 3.0 * top)
+    k[n, n], k[n + 1, n + 1] = apart_k
+    m[n, n] = m[n + 1, n + 1] = 1.0
+    count = n + 2 if where == "above" else 1
+    vals, vecs = lowest_eigenpairs(k, m, count, apart=np.array([n, n + 1]))
+    ref = scipy.linalg.eigh(k, m, eigvals_only=True)[:count]
+    assert np.allclose(vals, ref, rtol=1e-12, atol=1e-12)  # eigh's own error, ~1e-15 here
+    assert np.allclose(vecs.T @ m @ vecs, np.eye(count), atol=1e-12)

@@ -151,3 +151,17 @@ def test_element_matrices_are_the_written_out_entries() -> None:
                            np.array([phi]))[0]
     assert np.array_equal(got_k, k) and np.array_equal(got_k, got_k.T)
     assert np.array_equal(got_m, trans + rot) and np.array_equal(got_m, got_m.T)
+
+
+@pytest.mark.parametrize("name", ["ash", "aluminum"])
+def test_a_cached_modal_models_beam_is_read_only(name: str) -> None:
+    # bat_modal's models are kept and shared (a session's shots, a study's points): their
+    # beam's arrays, from which K and M are summed on first use, must refuse writes.
+    from solver.batmodal import bat_modal
+
+    beam = bat_modal(load_bat(name), 0.70).beam
+    for field in ("x", "EI", "kGA", "k_el", "m_el"):
+        arr = getattr(beam, field)
+        assert not arr.flags.writeable, field
+        with pytest.raises(ValueError, match="read-only"):
+            arr.flat[0] = 0.0

@@ -230,6 +230,9 @@ class SensorBank:
         whichever sensor is queued first): Device.send_data of each frame word (the payload
         as a little-endian integer) at its ready time, written out in one loop (~2700
         frames a simulated second)."""
+        # Rows unpacked by position, (sensor, word, ready): the kernel's FL_SENSOR, FL_WORD,
+        # FL_READY order (0, 1, 2), cheaper in this loop than indexing by name. Read through
+        # the uint64 view (a frame word needs all 64 bits): ready times are never negative.
         flat = self.flat[:rows].tolist()
         nows, seqs, sensors = self.frames_now, self.seqs, self.sensors
         push, frame = heapq.heappush, data_frame

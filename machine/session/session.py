@@ -40,6 +40,7 @@ from ..rig.step import MachineStep
 
 SCAN_NS = 1_000_000
 SHOT_TIMEOUT_NS = 30_000_000_000  # wheels from rest take ~5 s; a shot never needs 30
+GEN0_OBJECTS = 10_000  # the collector's young generation during a session (see __enter__)
 
 
 @dataclass(frozen=True)
@@ -332,20 +333,24 @@ class Session:
                 for hook in self.after_step:
                     hook(self.t_ns)
             finally:
-                for b in self._buses:
-                    b.shutdown()
-                if self._frozen:
-                    self._frozen = False
-                    gc.unfreeze()
-                if self._thresholds is not None:
-                    gc.set_threshold(*self._thresholds)
-                    self._thresholds = None
+                try:
+                    for b in self._buses:
+                        b.shutdown()
+                finally:  # the collector is the process's: given back even if a bus fails
+                    if self._frozen:
+                        self._frozen = False
+                        gc.unfreeze()
+                    if self._thresholds is not None:
+                        gc.set_threshold(*self._thresholds)
+                        self._thresholds = None
 
     def __enter__(self) -> Session:
         # What lives now (imports, the DBC, the plant, the program) lives as long as the
         # session: frozen (gc.freeze), the collector's full collections, several a shot as a
         # shot's frames pass through, no longer scan it again and again. Unfrozen at close;
-        # left alone if someone else froze (plc.gcslack's loop, another session).
+        # left alone if someone else froze (plc.gcslack's loop, another session). Both the
+        # freeze and the thresholds are process-wide: sessions on threads of one process
+        # (which nothing in batrig runs) would share them.
         if gc.get_freeze_count() == 0 and gc.isenabled():
             gc.freeze()
             self._frozen = True
@@ -361,7 +366,6 @@ class Session:
 
 
 _time = itemgetter(0)  # a pending frame's time (ns)
-GEN0_OBJECTS = 10_000  # the collector's young generation during a session (see __enter__)
 
 
 def _drained(bus: can.BusABC) -> list[can.Message]:
