@@ -9,6 +9,13 @@ therefore measures through calls both versions have.
 
     from baseline import side_by_side
     old, new = side_by_side(__file__, measure, ["--json-args"])
+
+On a shared or virtual machine the speed of the host drifts within a run (the same kernel
+here took 11.5 us in one run and 21.5 in the next), and the old code's turn and the new
+one's fall at different moments. BATRIG_BENCH_PAIRS=N (default 1) runs both N times,
+alternately, each in a fresh child process (a second run in one process would find its
+caches warm), and gives each figure's median over the N runs: the drift then falls on
+both alike.
 """
 
 from __future__ import annotations
@@ -67,12 +74,47 @@ def report_child(result: dict) -> None:
 def side_by_side(script: str, measure: Callable[[], dict], args: list[str] | None = None,
                  ref: str | None = None) -> tuple[dict, dict]:
     """(baseline result, today's result) of `measure`: the baseline's in a child process
-    against the old tree, today's in this one. In the child, report and exit."""
+    against the old tree, today's in this one; with BATRIG_BENCH_PAIRS=N > 1, both N times
+    in alternate child processes, and each figure their median. In a child, report and
+    exit."""
     if is_child():
         report_child(measure())
         raise SystemExit(0)
-    old = run_child(script, list(args or []), baseline_tree(ref))
-    return old, measure()
+    pairs = bench_pairs()
+    old_tree = baseline_tree(ref)
+    if pairs == 1:
+        return run_child(script, list(args or []), old_tree), measure()
+    olds, news = [], []
+    for _ in range(pairs):
+        olds.append(run_child(script, list(args or []), old_tree))
+        news.append(run_child(script, list(args or []), REPO))
+    return median_result(olds), median_result(news)
+
+
+def bench_pairs() -> int:
+    """BATRIG_BENCH_PAIRS: how many alternate runs of the old and the new code (>= 1)."""
+    raw = os.environ.get("BATRIG_BENCH_PAIRS", "1")
+    if not raw.isdigit() or int(raw) < 1:
+        print(f"BATRIG_BENCH_PAIRS={raw!r} is not allowed: use a whole number >= 1",
+              file=sys.stderr)
+        raise SystemExit(2)
+    return int(raw)
+
+
+def median_result(results: list[dict]) -> dict:
+    """One result of several runs' alike results: the median of each number (bools and
+    strings, and lists, from the first run)."""
+    first = results[0]
+    out = {}
+    for key, value in first.items():
+        values = [r[key] for r in results]
+        if isinstance(value, dict):
+            out[key] = median_result(values)
+        elif isinstance(value, int | float) and not isinstance(value, bool):
+            out[key] = statistics.median(values)
+        else:
+            out[key] = value
+    return out
 
 
 def process_seconds(cmd: list[str], repeats: int, env: dict[str, str] | None = None,
