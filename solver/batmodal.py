@@ -14,7 +14,7 @@ which is exactly the rigid mode.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -79,21 +79,22 @@ class BatModal:
         return 2 * len(self.beam.x) + extra
 
     def _full(self) -> tuple[np.ndarray, np.ndarray]:
-        """(K, M) over all DOFs: the model's own, or made from its parts once and kept."""
-        if self.full is not None:
-            return self.full
-        made = self.derived.get("full")
-        if made is None:
-            k, m = self.beam.K, self.beam.M
-            if self.shell is not None:
-                k, m = _with_shell(k, m, self.shell)
-            if self.grip is not None:
-                k = k.copy()
-                k[self.pivot_dof, self.pivot_dof] += self.grip.stiffness_N_m
-            for arr in (k, m):
-                arr.setflags(write=False)
-            made = self.derived.setdefault("full", (k, m))
-        return made
+        """(K, M) over all DOFs: the model's own, or made from its parts."""
+        return self.full if self.full is not None else self._assembled
+
+    @cached_property
+    def _assembled(self) -> tuple[np.ndarray, np.ndarray]:
+        """(K, M) over all DOFs from the beam's, the shell's diagonal and the grip's spring,
+        made when first read and kept (read-only)."""
+        k, m = self.beam.K, self.beam.M
+        if self.shell is not None:
+            k, m = _with_shell(k, m, self.shell)
+        if self.grip is not None:
+            k = k.copy()
+            k[self.pivot_dof, self.pivot_dof] += self.grip.stiffness_N_m
+        for arr in (k, m):
+            arr.setflags(write=False)
+        return k, m
 
     @property
     def contact_phi(self) -> np.ndarray:
@@ -186,18 +187,13 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
     # in K and M, each its own eigenpair (solved apart). K and M over all DOFs are made
     # only if asked for (BatModal.K_full).
     kband, mband = beam.k_band, beam.m_band
-    if grip is None:
-        beam_free = np.concatenate([np.arange(pivot_dof), np.arange(pivot_dof + 1, ndof)])
-    else:
-        beam_free = np.arange(ndof)
+    beam_free = _free_dofs(ndof, pivot_dof, grip)
+    if grip is not None:
         kband = kband.copy()
         kband[pivot_dof, 0] += grip.stiffness_N_m
     free = np.concatenate([beam_free, ndof + np.arange(n_shell)])
-    # Exact rigid rotation about the pivot: w = x - x_p, theta = 1 (the shell's relative
-    # coordinates stay 0).
-    rigid_beam = np.zeros(ndof)
-    rigid_beam[0::2] = x - bat.pivot_m
-    rigid_beam[1::2] = 1.0
+    # The shell's relative coordinates stay 0 in the rigid rotation.
+    rigid_beam = _rigid_rotation(x, bat.pivot_m)
     moi = float(band_product(mband, rigid_beam[np.newaxis])[0] @ rigid_beam)
     rigid = np.concatenate([rigid_beam[beam_free], np.zeros(n_shell)])
     count = min(n_modes + n_shell, len(free))
@@ -215,6 +211,21 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
                               contact_weights=weights, n_modes=n_modes, grip=grip), rigid)
 
 
+def _free_dofs(n: int, pivot_dof: int, grip: Grip | None) -> np.ndarray:
+    """The model's free DOFs of n: all but the pinned pivot's w, or all of them on grips."""
+    if grip is not None:
+        return np.arange(n)
+    return np.concatenate([np.arange(pivot_dof), np.arange(pivot_dof + 1, n)])
+
+
+def _rigid_rotation(x: np.ndarray, pivot_m: float) -> np.ndarray:
+    """(2n,) the beam's exact rigid rotation about the pivot: w = x - x_p, theta = 1."""
+    out = np.empty(2 * len(x))
+    out[0::2] = x - pivot_m
+    out[1::2] = 1.0
+    return out
+
+
 def _omega(vals: np.ndarray) -> np.ndarray:
     """The modes' circular frequencies (rad/s) from their eigenvalues, the rigid one 0."""
     omega = np.sqrt(np.clip(vals, 0.0, None))
@@ -226,9 +237,8 @@ def _finished(modal: BatModal, rigid: np.ndarray) -> BatModal:
     """modal with its rigid mode made exact (rigid over the free DOFs, M-normalised) and
     its arrays read-only."""
     modal.shapes[:, 0] = rigid / np.sqrt(modal.moi_kgm2)
-    beam = modal.beam
-    for arr in (modal.free, modal.shapes, modal.omega, beam.x, beam.EI, beam.kGA, beam.k_el,
-                beam.m_el,
+    modal.beam.read_only()
+    for arr in (modal.free, modal.shapes, modal.omega,
                 *(() if modal.contact_weights is None else (modal.contact_weights,)),
                 *(() if modal.full is None else modal.full)):
         arr.setflags(write=False)
@@ -251,16 +261,11 @@ def _with_hoop(bat: Bat, location_m: float, beam: BeamModel, hoop: HoopMode, nod
     for (i, j), sign in (((b, b), 1.0), ((c, c), 1.0), ((b, c), -1.0), ((c, b), -1.0)):
         m_full[i, j] += sign * hoop.mass_kg
         k_full[i, j] += sign * hoop.stiffness_N_m
-    if grip is None:
-        free = np.concatenate([np.arange(pivot_dof), np.arange(pivot_dof + 1, ndof + 1)])
-    else:
+    if grip is not None:
         k_full[pivot_dof, pivot_dof] += grip.stiffness_N_m
-        free = np.arange(ndof + 1)
-    # Exact rigid rotation about the pivot: w = x - x_p, theta = 1, hoop moves with the beam.
-    rigid_full = np.zeros(ndof + 1)
-    rigid_full[0:ndof:2] = beam.x - bat.pivot_m
-    rigid_full[1:ndof:2] = 1.0
-    rigid_full[ndof] = beam.x[node] - bat.pivot_m
+    free = _free_dofs(ndof + 1, pivot_dof, grip)
+    # The hoop moves with the beam in the rigid rotation.
+    rigid_full = np.append(_rigid_rotation(beam.x, bat.pivot_m), beam.x[node] - bat.pivot_m)
     # The pinned DOF's entry of the rigid shape is 0 (the pivot is a node): M's full matrix
     # gives the free block's product without the block being formed.
     moi = float(rigid_full @ m_full @ rigid_full)

@@ -9,9 +9,8 @@ section over the element (flexibilities averaged for EI and kGA, masses for rhoA
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from functools import lru_cache
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.linalg
@@ -31,27 +30,34 @@ class BeamModel:
     k_el: np.ndarray  # (n_elements, 4, 4) element stiffnesses, element e's at DOF 2e
     m_el: np.ndarray  # (n_elements, 4, 4) element masses
     point_masses: tuple[tuple[int, float], ...] = ()  # (node, kg) lumped on w
-    _made: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
-    @property
+    # Summed when first read and kept (cached_property writes the instance's __dict__,
+    # which a frozen dataclass allows).
+    @cached_property
     def K(self) -> np.ndarray:  # noqa: N802
         """(2n, 2n) global stiffness, read-only."""
-        return self._get("K", lambda: _summed(len(self.x), self.k_el))
+        return _read_only(_summed(len(self.x), self.k_el))
 
-    @property
+    @cached_property
     def M(self) -> np.ndarray:  # noqa: N802
         """(2n, 2n) global mass with the point masses, read-only."""
-        return self._get("M", lambda: self._with_masses(_summed(len(self.x), self.m_el), 2))
+        return _read_only(self._with_masses(_summed(len(self.x), self.m_el), 2))
 
-    @property
+    @cached_property
     def k_band(self) -> np.ndarray:
         """(2n, 4) K's lower band, band[j, d] = K[j + d, j], read-only (K's entries to the bit)."""
-        return self._get("k_band", lambda: _banded(len(self.x), self.k_el))
+        return _read_only(_banded(len(self.x), self.k_el))
 
-    @property
+    @cached_property
     def m_band(self) -> np.ndarray:
         """(2n, 4) M's lower band, read-only (M's entries to the bit)."""
-        return self._get("m_band", lambda: self._with_masses(_banded(len(self.x), self.m_el), 1))
+        return _read_only(self._with_masses(_banded(len(self.x), self.m_el), 1))
+
+    def read_only(self) -> BeamModel:
+        """This model with its element arrays made read-only (a model that is kept)."""
+        for arr in (self.x, self.EI, self.kGA, self.k_el, self.m_el):
+            arr.setflags(write=False)
+        return self
 
     def _with_masses(self, a: np.ndarray, dims: int) -> np.ndarray:
         """a (M, or its band: dims 2 or 1 index its diagonal) with the point masses added on
@@ -60,14 +66,11 @@ class BeamModel:
             a[(2 * i, 2 * i) if dims == 2 else (2 * i, 0)] += mass
         return a
 
-    def _get(self, key: str, make: Callable[[], np.ndarray]) -> np.ndarray:
-        """The array `key`, made (read-only) on first use and kept."""
-        arr = self._made.get(key)
-        if arr is None:
-            arr = make()
-            arr.setflags(write=False)
-            arr = self._made.setdefault(key, arr)
-        return arr
+
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    """arr, no longer writable."""
+    arr.setflags(write=False)
+    return arr
 
 
 @dataclass(frozen=True)
@@ -224,10 +227,7 @@ UNIFORM_BATS = 32
 def uniform_beam(bat: Bat, n_elements: int) -> BeamModel:
     """assemble's model on node_positions(bat, n_elements), read-only, kept per bat: the
     base that each impact location's mesh is assembled from (bat_modal)."""
-    model = assemble(bat, node_positions(bat, n_elements))
-    for arr in (model.x, model.EI, model.kGA, model.k_el, model.m_el):
-        arr.setflags(write=False)
-    return model
+    return assemble(bat, node_positions(bat, n_elements)).read_only()
 
 
 def modes(
