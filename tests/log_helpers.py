@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import random
+import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +16,8 @@ from mcap.reader import make_reader
 from mcap.records import Message, MessageIndex
 from mcap.stream_reader import StreamReader
 
+from machine.log.read import log_info
+from machine.log.topics import LogError
 from machine.log.writer import SessionLog
 from plc.fieldbus import database
 
@@ -153,3 +156,17 @@ def assert_consistent(path: Path) -> None:
         assert indexed == messages
         seen = Counter(ch.id for _, ch, _ in reader.iter_messages(log_time_order=False))
         assert seen == messages
+
+
+def wait_for_a_logged_shot(proc: Any, part: Path, timeout_s: float = 120.0) -> None:
+    """Poll a running session's side file `part` until it holds one finished shot, the
+    process `proc` ends, or timeout_s passes. The side file exists (empty, then a header
+    alone) before its first chunk lands: not readable yet, which is not an error here."""
+    deadline = time.time() + timeout_s
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if part.exists() and log_info(part)["shots"] >= 1:
+                return
+        except LogError:
+            pass
+        time.sleep(0.2)

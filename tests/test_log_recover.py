@@ -7,7 +7,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -19,7 +18,7 @@ from machine.log.recover import recover
 from plc.fieldbus import database
 
 from .cli_helpers import assert_user_error, run, run_json
-from .log_helpers import assert_consistent, write_session, write_shot
+from .log_helpers import assert_consistent, wait_for_a_logged_shot, write_session, write_shot
 
 DB = database()
 
@@ -45,11 +44,7 @@ def test_recover_a_session_killed_mid_shot(tmp_path: Path) -> None:
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     part = log_dir / "session-ash-seed0.mcap.part"
     try:
-        deadline = time.time() + 120
-        while time.time() < deadline and proc.poll() is None:
-            if part.exists() and log_info(part)["shots"] >= 1:
-                break
-            time.sleep(0.2)
+        wait_for_a_logged_shot(proc, part)
         assert proc.poll() is None, "the session ended before it could be killed"
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)

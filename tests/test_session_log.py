@@ -7,7 +7,6 @@ import math
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +24,7 @@ from solver.ball import load_ball
 from solver.bat import load_bat
 
 from .cli_helpers import assert_user_error, run
-from .log_helpers import START_NS
+from .log_helpers import START_NS, wait_for_a_logged_shot
 
 BAT = load_bat("ash")
 BALL = load_ball("traditional")
@@ -150,16 +149,7 @@ def test_killed_session_keeps_completed_shots(tmp_path) -> None:
          "--pitch-speed", "27", "--locations", "650:750:25", "--log", str(tmp_path), "--json"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     part = tmp_path / "session-ash-seed0.mcap.part"
-    deadline = time.time() + 120
-    # Wait until one shot has been flushed, then interrupt mid-session. The side file exists
-    # (empty, then a header alone) before the first chunk lands: not readable yet, not an error.
-    while time.time() < deadline and proc.poll() is None:
-        try:
-            if part.exists() and log_info(part)["shots"] >= 1:
-                break
-        except lt.LogError:
-            pass
-        time.sleep(0.5)
+    wait_for_a_logged_shot(proc, part)  # one shot flushed: then interrupt mid-session
     proc.send_signal(signal.SIGINT)
     proc.wait(timeout=60)
     final = tmp_path / "session-ash-seed0.mcap"
