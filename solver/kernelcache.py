@@ -9,6 +9,11 @@ serving the old machine code. That happened here: a golden file was written from
 folder is named by a SHA-256 of every module that uses numba and of the project modules
 those import; any change to them compiles afresh. A NUMBA_CACHE_DIR set by the user is left
 alone.
+
+numba's cache index does not record its code-generation settings either: a kernel compiled
+under NUMBA_BOUNDSCHECK=1 (a developer's check) was served to every later process, and
+moved the golden session's hit speed by 2 ulp. So the NUMBA_* settings in the environment,
+but for the cache's own, name the folder too (none set: the sources' digest alone).
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ KEEP = 12
 _IMPORT = r"^\s*from\s+(\.*)([\w.]*)\s+import\s+([\w, ()]+)"
 PACKAGES = ("solver", "machine", "plc")  # the project's own top-level packages
 MARK = "BATRIG_NUMBA_CACHE_DIR"  # the NUMBA_CACHE_DIR batrig set (child processes inherit it)
+# NUMBA_* variables that do not change compiled code: where the cache is, and its tracing.
+_NOT_CODEGEN = frozenset({"NUMBA_CACHE_DIR", "NUMBA_DEBUG_CACHE"})
 _roots: list[str] = []
 
 
@@ -114,6 +121,26 @@ def sources_digest(roots: Iterable[Path | str]) -> str:
     return digest.hexdigest()
 
 
+def codegen_settings(environ: dict[str, str] | None = None) -> str:
+    """The NUMBA_* settings of environ (default: this process's) that may change compiled
+    code, as sorted 'NAME=value' lines; '' if none is set."""
+    environ = os.environ if environ is None else environ
+    return "\n".join(sorted(f"{k}={v}" for k, v in environ.items()
+                            if k.startswith("NUMBA_") and k not in _NOT_CODEGEN))
+
+
+def folder_name(roots: Iterable[Path | str], environ: dict[str, str] | None = None) -> str:
+    """The cache folder's name for the kernels under roots compiled under environ's numba
+    settings: the sources' digest, hashed with the settings if any is set."""
+    digest = sources_digest(roots)
+    settings = codegen_settings(environ)
+    if settings:
+        import hashlib
+
+        digest = hashlib.sha256(f"{digest}\n{settings}".encode()).hexdigest()
+    return digest[:20]
+
+
 def _prune(root: Path, current: Path) -> None:
     """Remove all but the KEEP most recently used source versions' folders."""
     with contextlib.suppress(OSError):
@@ -136,7 +163,7 @@ def _apply() -> None:
     root = user_cache_root() / "numba"
     try:
         # This runs inside `import numba`: an unreadable source must not break that import.
-        folder = root / sources_digest(_roots)[:20]
+        folder = root / folder_name(_roots)
         folder.mkdir(parents=True, exist_ok=True)
         os.utime(folder)
     except OSError:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from solver.kernelcache import kernel_sources, sources_digest
+from solver.kernelcache import folder_name, kernel_sources, sources_digest
 
 KERNEL = ("from numba import njit\n"
           "from .consts import SCALE\n\n"
@@ -48,3 +48,14 @@ def test_the_project_s_kernels_and_what_they_import_are_covered() -> None:
             "machine/plant/iso6358.py", "machine/devices/sampling_kernel.py",
             "plc/packing.py"} <= names
     assert "machine/cli/__init__.py" not in names
+
+
+def test_numba_s_code_settings_name_the_folder_too(tmp_path: Path) -> None:
+    """A kernel compiled with bounds checks is not served to a process without them (numba's
+    index ignores the setting); the cache's own variables change nothing."""
+    tree = [_tree(tmp_path)]
+    plain = folder_name(tree, {})
+    assert folder_name(tree, {"NUMBA_BOUNDSCHECK": "1"}) != plain
+    assert folder_name(tree, {"NUMBA_OPT": "0"}) != folder_name(tree, {"NUMBA_BOUNDSCHECK": "1"})
+    assert folder_name(tree, {"NUMBA_DEBUG_CACHE": "1", "NUMBA_CACHE_DIR": "/x", "HOME": "/"}) \
+        == plain == sources_digest(tree)[:20]  # existing folders stay valid
