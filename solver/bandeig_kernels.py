@@ -63,14 +63,38 @@ def band_matvec(band: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     it, then right of it, each in ascending column (the order a column-by-column loop adds
     them in, so the sum is that loop's to the bit, without its chain through memory).
     """
-    n, w = band.shape
-    for i in range(n):
-        acc = band[i, 0] * x[i]
-        for d in range(min(w - 1, i), 0, -1):
-            acc += band[i - d, d] * x[i - d]
-        for d in range(1, min(w, n - i)):
-            acc += band[i, d] * x[i + d]
-        out[i] = acc
+    _band_matvec(band, x, out, band.shape[1] - 1)
+
+
+@numba.njit(nogil=True, inline="always")
+def _band_matvec(band: np.ndarray, x: np.ndarray, out: np.ndarray, kd: int) -> float:
+    """band_matvec with kd = band.shape[1] - 1 given (a constant fixes its loops); returns
+    x . out, its terms added in ascending row as the rows are made."""
+    n = band.shape[0]
+    dot = 0.0
+    head = min(kd, n)  # rows with fewer than kd columns left of the diagonal
+    tail = max(n - kd, head)  # rows from here have fewer than kd right of it
+    for i in range(head):
+        out[i] = _row(band, x, i, min(kd, i), min(kd, n - 1 - i))
+        dot += x[i] * out[i]
+    for i in range(head, tail):
+        out[i] = _row(band, x, i, kd, kd)
+        dot += x[i] * out[i]
+    for i in range(tail, n):
+        out[i] = _row(band, x, i, min(kd, i), n - 1 - i)
+        dot += x[i] * out[i]
+    return dot
+
+
+@numba.njit(nogil=True, inline="always")
+def _row(band: np.ndarray, x: np.ndarray, i: int, left: int, right: int) -> float:
+    """Row i of A x with its left and right terms (their counts given)."""
+    acc = band[i, 0] * x[i]
+    for d in range(left, 0, -1):
+        acc += band[i - d, d] * x[i - d]
+    for d in range(1, right + 1):
+        acc += band[i, d] * x[i + d]
+    return acc
 
 
 @numba.njit(cache=True, nogil=True)
@@ -122,71 +146,109 @@ def inverse_iteration(kband: np.ndarray, mband: np.ndarray, values: np.ndarray,
     Inverse iteration from `start` (n,) with the shift values[i]; the sign makes the
     largest component positive.
     """
-    n, w = kband.shape
-    kd = w - 1
+    # The band's width a constant where it is the beam's (3) or the ring hoop's (4): the
+    # inlined loops then have fixed trip counts, which LLVM unrolls (the same arithmetic).
+    kd = kband.shape[1] - 1
+    if kd == 3:
+        _inverse_iteration(kband, mband, values, start, vectors, mvectors, 3)
+    elif kd == 4:
+        _inverse_iteration(kband, mband, values, start, vectors, mvectors, 4)
+    else:
+        _inverse_iteration(kband, mband, values, start, vectors, mvectors, kd)
+
+
+@numba.njit(nogil=True, inline="always")
+def _inverse_iteration(kband: np.ndarray, mband: np.ndarray, values: np.ndarray,
+                       start: np.ndarray, vectors: np.ndarray, mvectors: np.ndarray,
+                       kd: int) -> None:
+    """inverse_iteration for half-bandwidth kd (kband.shape[1] - 1)."""
+    n = kband.shape[0]
+    w = kd + 1
     ld = 3 * kd + 1  # LU's band: kl rows of fill above ku + 1 + kl
+    diag = 2 * kd
     g = np.empty((n, ld))  # C order (n, ld) is Fortran's (ld, n)
     ipiv = np.empty(n, np.int32)
-    x = np.empty(n)
     y = np.empty(n)
     my = np.empty(n)
     mstart = np.empty(n)
-    band_matvec(mband, start, mstart)
+    _band_matvec(mband, start, mstart, kd)
     for i in range(values.shape[0]):
         shift = values[i]
         scale = 0.0
+        # Only the fill (the top kd rows) needs zeros: the matrix's band is written below,
+        # and entries outside the matrix are neither read nor written by the LU or solve.
         for j in range(n):
-            for c in range(ld):
+            for c in range(kd):
                 g[j, c] = 0.0
         for j in range(n):
             for d in range(min(w, n - j)):
                 v = kband[j, d] - shift * mband[j, d]
-                g[j, 2 * kd + d] = v  # A[j + d, j], below the diagonal
-                g[j + d, 2 * kd - d] = v  # A[j, j + d], its mirror above
+                g[j, diag + d] = v  # A[j + d, j], below the diagonal
+                g[j + d, diag - d] = v  # A[j, j + d], its mirror above
                 scale = max(scale, abs(v))
-        band_lu(g, kd, ipiv, 2.2e-16 * max(scale, 1e-300))
+        _band_lu(g, kd, ipiv, 2.2e-16 * max(scale, 1e-300))
         for j in range(n):
             y[j] = mstart[j]
         norm = 1.0
+        x = vectors[i]
         for it in range(ITERATIONS):
-            band_solve(g, ipiv, kd, y)  # y = (K - shift M)^-1 M x
-            band_matvec(mband, y, my)
-            norm = 0.0
-            for j in range(n):
-                norm += y[j] * my[j]
-            norm = np.sqrt(norm)
-            for j in range(n):
-                x[j] = y[j] / norm
-                if it < ITERATIONS - 1:
+            _band_solve(g, ipiv, kd, y)  # y = (K - shift M)^-1 M x
+            # my = M y and its norm y . my, each row's term added as the row is made (the
+            # ascending order a separate sum over the finished my takes).
+            norm = np.sqrt(_band_matvec(mband, y, my, kd))
+            if it < ITERATIONS - 1:
+                for j in range(n):
                     y[j] = my[j] / norm  # M x, the next right-hand side
+        for j in range(n):
+            x[j] = y[j] / norm
         big = 0
         for j in range(n):
             if abs(x[j]) > abs(x[big]):
                 big = j
         sign = 1.0 if x[big] > 0.0 else -1.0
         for j in range(n):
-            vectors[i, j] = sign * x[j]
+            x[j] *= sign
             mvectors[i, j] = (sign / norm) * my[j]
 
 
 @numba.njit(cache=True, nogil=True)
 def band_solve(g: np.ndarray, ipiv: np.ndarray, kd: int, b: np.ndarray) -> None:
     """Overwrite b (n,) with A^-1 b, A = P L U as band_lu left it in g (kl = ku = kd)."""
+    _band_solve(g, ipiv, kd, b)
+
+
+@numba.njit(nogil=True, inline="always")
+def _band_solve(g: np.ndarray, ipiv: np.ndarray, kd: int, b: np.ndarray) -> None:
+    """band_solve's steps, inlined where it is called (a constant kd then fixes its loops:
+    each loop is split where its trip count stops being kd's, the same steps in order)."""
     n = b.shape[0]
     diag = 2 * kd  # U's diagonal in g's rows; L's multipliers below it, U's rows above
-    for j in range(n - 1):
+    body = max(n - kd, 0)  # the columns with kd multipliers below the diagonal
+    for j in range(min(body, n - 1)):
         p = ipiv[j]
         if p != j:
             b[p], b[j] = b[j], b[p]
-        for i in range(1, min(kd, n - 1 - j) + 1):
+        for i in range(1, kd + 1):
+            b[j + i] -= g[j, diag + i] * b[j]
+    for j in range(body, n - 1):
+        p = ipiv[j]
+        if p != j:
+            b[p], b[j] = b[j], b[p]
+        for i in range(1, n - j):
             b[j + i] -= g[j, diag + i] * b[j]
     # Back substitution row by row, U[k, j] = g[j, diag + k - j]: each row's sum in a
     # register, its terms from the farthest column in, the order in which a column-by-
     # column sweep (dgbtrs's) subtracts them, so the result is that sweep's to the bit.
-    for k in range(n - 1, -1, -1):
+    top = max(n - diag, 0)  # rows k < top have all 2 kd terms of U to the right
+    for k in range(n - 1, top - 1, -1):
         acc = b[k]
-        for j in range(min(k + diag, n - 1), k, -1):
+        for j in range(n - 1, k, -1):
             acc -= g[j, diag + k - j] * b[j]
+        b[k] = acc / g[k, diag]
+    for k in range(top - 1, -1, -1):
+        acc = b[k]
+        for t in range(diag, 0, -1):
+            acc -= g[k + t, diag - t] * b[k + t]
         b[k] = acc / g[k, diag]
 
 
@@ -219,31 +281,49 @@ def band_lu(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float) -> None:
     zero becomes `tiny` (the shift's rounding), which the solve then amplifies along the
     eigenvector, as inverse iteration means it to.
     """
+    _band_lu(g, kd, ipiv, tiny)
+
+
+@numba.njit(nogil=True, inline="always")
+def _band_lu(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float) -> None:
+    """band_lu's steps, inlined where it is called (a constant kd then fixes its loops)."""
+    n = g.shape[0]
+    ju = 0  # the last column that row swaps and updates have reached
+    body = max(n - kd, 0)  # the columns with kd entries below the diagonal
+    for j in range(body):
+        ju = _lu_column(g, kd, ipiv, tiny, j, kd, ju)
+    for j in range(body, n):
+        ju = _lu_column(g, kd, ipiv, tiny, j, n - 1 - j, ju)
+
+
+@numba.njit(nogil=True, inline="always")
+def _lu_column(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float, j: int, km: int,
+               ju: int) -> int:
+    """band_lu's step at column j, which has km = min(kd, n - 1 - j) entries below the
+    diagonal; the new ju (the last column that swaps and updates have reached)."""
     n = g.shape[0]
     diag = 2 * kd
-    ju = 0  # the last column that row swaps and updates have reached
-    for j in range(n):
-        km = min(kd, n - 1 - j)
-        jp = 0
-        for r in range(1, km + 1):
-            if abs(g[j, diag + r]) > abs(g[j, diag + jp]):
-                jp = r
-        ipiv[j] = j + jp
-        if g[j, diag + jp] == 0.0:
-            g[j, diag + jp] = tiny
-        ju = max(ju, min(j + kd + jp, n - 1))
-        if jp != 0:
-            for c in range(j, ju + 1):  # swap rows j and j + jp over columns j..ju
-                a, b = diag + j - c, diag + j + jp - c
-                g[c, a], g[c, b] = g[c, b], g[c, a]
-        inv = 1.0 / g[j, diag]
-        for r in range(1, km + 1):
-            g[j, diag + r] *= inv
-        for c in range(j + 1, ju + 1):
-            u = g[c, diag + j - c]
-            if u != 0.0:
-                for r in range(1, km + 1):
-                    g[c, diag + j + r - c] -= g[j, diag + r] * u
+    jp = 0
+    for r in range(1, km + 1):
+        if abs(g[j, diag + r]) > abs(g[j, diag + jp]):
+            jp = r
+    ipiv[j] = j + jp
+    if g[j, diag + jp] == 0.0:
+        g[j, diag + jp] = tiny
+    ju = max(ju, min(j + kd + jp, n - 1))
+    if jp != 0:
+        for c in range(j, ju + 1):  # swap rows j and j + jp over columns j..ju
+            a, b = diag + j - c, diag + j + jp - c
+            g[c, a], g[c, b] = g[c, b], g[c, a]
+    inv = 1.0 / g[j, diag]
+    for r in range(1, km + 1):
+        g[j, diag + r] *= inv
+    for c in range(j + 1, ju + 1):
+        u = g[c, diag + j - c]
+        if u != 0.0:
+            for r in range(1, km + 1):
+                g[c, diag + j + r - c] -= g[j, diag + r] * u
+    return ju
 
 
 @numba.njit(cache=True, nogil=True)
