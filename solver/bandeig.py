@@ -30,6 +30,7 @@ ORTHOGONALITY = 1e-10
 # (the bats' vectors reach 0.4 of eps lambda_max max|M v|; a share d of another mode adds
 # ~d lambda_max max|M v|, so the bound holds every vector's error to ~64 eps).
 RESIDUAL = 64.0
+# (Both measured by the kernel as it finishes: bandeig_kernels.pencil_checks.)
 _START_SEED = 14  # the fixed start of inverse iteration: the same pencil, the same vectors
 
 
@@ -127,29 +128,27 @@ def band_eigenpairs(kband: np.ndarray, mband: np.ndarray, count: int,
     values = np.empty(nc)
     vectors = np.empty((count, nc))
     mvectors = np.empty((count, nc))
-    info, made = banded_eigenpairs(kband, mband, _start(nc), values, vectors, mvectors,
-                                   values_alone)
+    info, made, orth, residual = banded_eigenpairs(kband, mband, _start(nc), values, vectors,
+                                                   mvectors, values_alone)
     if info != 0:
         raise ModelError(f"banded eigenvalues: LAPACK info {info} (is the mass matrix "
                          "positive definite?)")
-    lam_max = values[-1]
-    values, vectors, mvectors = values[:made].copy(), vectors[:made], mvectors[:made]
-    if made and np.max(np.abs(vectors @ mvectors.T - np.eye(made))) > ORTHOGONALITY:
+    if orth > ORTHOGONALITY or residual > RESIDUAL:
         return _dense(*_dense_pencil(kband, mband, apart_k, apart_m), count)
-    residual = np.abs(band_product(kband, vectors) - values[:, np.newaxis] * mvectors).max(axis=1)
-    bound = RESIDUAL * np.finfo(float).eps * lam_max * np.abs(mvectors).max(axis=1)
-    if np.any(residual > bound):
-        return _dense(*_dense_pencil(kband, mband, apart_k, apart_m), count)
-    out = np.zeros((nc + na, count))
-    out[:nc, :made] = vectors.T
-    if na == 0:
-        return values, out
-    # Merge the two ascending sets as the kernel counted them (the band's first on a tie).
+    if na == 0:  # then made == count
+        return values[:made].copy(), vectors.T.copy()
+    # Merge the two ascending sets as the kernel counted them (the band's first on a tie:
+    # it comes first in merged, and the stable sort keeps it so); each vector goes straight
+    # to its column.
     taken = count - made
-    merged = np.concatenate([values, values_alone[:taken]])
-    out[nc + order[:taken], made + np.arange(taken)] = 1.0 / np.sqrt(apart_m[order[:taken]])
-    rank = np.lexsort((np.concatenate([np.zeros(made), np.ones(taken)]), merged))
-    return merged[rank], out[:, rank]
+    out = np.zeros((nc + na, count))
+    merged = np.concatenate([values[:made], values_alone[:taken]])
+    rank = np.argsort(merged, kind="stable")
+    column = np.empty(count, dtype=np.int64)
+    column[rank] = np.arange(count)
+    out[:nc, column[:made]] = vectors[:made].T
+    out[nc + order[:taken], column[made:]] = 1.0 / np.sqrt(apart_m[order[:taken]])
+    return merged[rank], out
 
 
 def _dense_pencil(kband: np.ndarray, mband: np.ndarray, apart_k: np.ndarray,

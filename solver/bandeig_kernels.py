@@ -327,21 +327,64 @@ def _lu_column(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float, j: int, km
 
 
 @numba.njit(cache=True, nogil=True)
+def pencil_checks(kband: np.ndarray, mband: np.ndarray, values: np.ndarray,
+                  vectors: np.ndarray, mvectors: np.ndarray, lam_max: float) -> tuple[float, float]:
+    """(largest |v_i . M v_k - delta_ik| over the vectors (count, n), M-orthonormality's
+    error; largest max|K v_i - values[i] M v_i| / (eps lam_max max|M v_i|), each residual
+    in units of the eigenvalue's rounding), mvectors = M vectors, lam_max the pencil's
+    largest eigenvalue ((rad/s)^2)."""
+    count, n = vectors.shape
+    kd = kband.shape[1] - 1
+    # The Gram matrix's upper triangle a row at a time, as rank-one updates over the
+    # components (independent sums, which LLVM vectorises without reordering any):
+    # M v_k transposed once so that the update runs along contiguous memory.
+    mvt = np.empty((n, count))
+    for k in range(count):
+        for j in range(n):
+            mvt[j, k] = mvectors[k, j]
+    gram = np.empty(count)
+    orth = 0.0
+    for i in range(count):
+        for k in range(i, count):
+            gram[k] = 0.0
+        for j in range(n):
+            v = vectors[i, j]
+            for k in range(i, count):
+                gram[k] += v * mvt[j, k]
+        for k in range(i, count):
+            orth = max(orth, abs(gram[k] - (1.0 if k == i else 0.0)))
+    worst = 0.0
+    for i in range(count):
+        residual = 0.0
+        scale = 0.0
+        for r in range(n):
+            kv = _row(kband, vectors[i], r, min(kd, r), min(kd, n - 1 - r))
+            residual = max(residual, abs(kv - values[i] * mvectors[i, r]))
+            scale = max(scale, abs(mvectors[i, r]))
+        unit = 2.220446049250313e-16 * lam_max * scale
+        if unit > 0.0:
+            worst = max(worst, residual / unit)
+        elif residual > 0.0:  # no scale to measure it by (K = 0): too large, whatever it is
+            worst = np.inf
+    return orth, worst
+
+
+@numba.njit(cache=True, nogil=True)
 def banded_eigenpairs(kband: np.ndarray, mband: np.ndarray, start: np.ndarray,
                       values: np.ndarray, vectors: np.ndarray, mvectors: np.ndarray,
-                      others: np.ndarray) -> tuple[int, int]:
+                      others: np.ndarray) -> tuple[int, int, float, float]:
     """values (n,): all eigenvalues of (K, M), ascending; vectors, mvectors (count, n): the
     M-normalised eigenvectors, and M times them, of those of the lowest count eigenvalues
     of values and others together that are the pencil's (others: (n_o,) ascending, the
     eigenvalues of DOFs solved apart). Returns (LAPACK's info, how many vectors were made:
-    the first rows of vectors).
+    the first rows of vectors, and pencil_checks' two figures for them: 0 if none).
 
     One entry point for both steps: a process loads each cached kernel it calls, ~3 ms
     apiece, and this is the only one the Python side needs.
     """
     info = pencil_eigenvalues(kband, mband, values)
     if info != 0:
-        return info, 0
+        return info, 0, 0.0, 0.0
     mine, theirs = 0, 0  # the merge of values and others, up to count
     while mine + theirs < vectors.shape[0]:
         if theirs < others.shape[0] and (mine == values.shape[0] or others[theirs] < values[mine]):
@@ -349,4 +392,8 @@ def banded_eigenpairs(kband: np.ndarray, mband: np.ndarray, start: np.ndarray,
         else:
             mine += 1
     inverse_iteration(kband, mband, values[:mine], start, vectors[:mine], mvectors[:mine])
-    return info, mine
+    if mine == 0:
+        return info, 0, 0.0, 0.0
+    orth, residual = pencil_checks(kband, mband, values[:mine], vectors[:mine],
+                                   mvectors[:mine], values[values.shape[0] - 1])
+    return info, mine, orth, residual

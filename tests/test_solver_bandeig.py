@@ -18,8 +18,14 @@ import pytest
 import scipy.linalg
 
 from solver import bandeig
-from solver.bandeig import ORTHOGONALITY, lower_band, lowest_eigenpairs
-from solver.bandeig_kernels import band_lu, band_matvec, band_solve, half_bandwidth
+from solver.bandeig import ORTHOGONALITY, RESIDUAL, lower_band, lowest_eigenpairs
+from solver.bandeig_kernels import (
+    band_lu,
+    band_matvec,
+    band_solve,
+    half_bandwidth,
+    pencil_checks,
+)
 from solver.bat import load_bat
 from solver.batmodal import _bat_modal, bat_modal
 from solver.errors import ModelError
@@ -148,10 +154,13 @@ def test_a_vector_carrying_an_unreturned_mode_goes_to_the_dense_solver(
     kernel = bandeig.banded_eigenpairs
 
     def contaminated(kband, mband, start, values, vectors, mvectors, others):  # noqa: ANN001, ANN202
-        info, made = kernel(kband, mband, start, values, vectors, mvectors, others)
+        info, made, _, _ = kernel(kband, mband, start, values, vectors, mvectors, others)
         vectors[made - 1] += 1e-8 * exact[:, 0]
         mvectors[made - 1] = m @ vectors[made - 1]
-        return info, made
+        orth, residual = pencil_checks(kband, mband, values[:made], vectors[:made],
+                                       mvectors[:made], values[-1])
+        assert orth <= ORTHOGONALITY and residual > RESIDUAL  # as the docstring says
+        return info, made, orth, residual
 
     monkeypatch.setattr(bandeig, "banded_eigenpairs", contaminated)
     calls = _counting_dense(monkeypatch)
