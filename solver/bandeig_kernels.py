@@ -327,39 +327,49 @@ def _lu_column(g: np.ndarray, kd: int, ipiv: np.ndarray, tiny: float, j: int, km
 
 
 @numba.njit(cache=True, nogil=True)
-def pencil_checks(kband: np.ndarray, mband: np.ndarray, values: np.ndarray,
-                  vectors: np.ndarray, mvectors: np.ndarray, lam_max: float) -> tuple[float, float]:
+def pencil_checks(kband: np.ndarray, values: np.ndarray, vectors: np.ndarray,
+                  mvectors: np.ndarray, lam_max: float) -> tuple[float, float]:
     """(largest |v_i . M v_k - delta_ik| over the vectors (count, n), M-orthonormality's
     error; largest max|K v_i - values[i] M v_i| / (eps lam_max max|M v_i|), each residual
-    in units of the eigenvalue's rounding), mvectors = M vectors, lam_max the pencil's
-    largest eigenvalue ((rad/s)^2)."""
-    count, n = vectors.shape
+    in units of the eigenvalue's rounding); kband K's lower band, mvectors = M vectors,
+    lam_max the pencil's largest eigenvalue ((rad/s)^2)."""
     kd = kband.shape[1] - 1
-    # The Gram matrix's upper triangle a row at a time, as rank-one updates over the
-    # components (independent sums, which LLVM vectorises without reordering any):
-    # M v_k transposed once so that the update runs along contiguous memory.
-    mvt = np.empty((n, count))
-    for k in range(count):
-        for j in range(n):
-            mvt[j, k] = mvectors[k, j]
-    gram = np.empty(count)
+    if kd == 3:  # the band's width a constant where it is the beam's (inverse_iteration)
+        return _pencil_checks(kband, values, vectors, mvectors, lam_max, 3)
+    if kd == 4:
+        return _pencil_checks(kband, values, vectors, mvectors, lam_max, 4)
+    return _pencil_checks(kband, values, vectors, mvectors, lam_max, kd)
+
+
+@numba.njit(nogil=True, inline="always")
+def _pencil_checks(kband: np.ndarray, values: np.ndarray, vectors: np.ndarray,
+                   mvectors: np.ndarray, lam_max: float, kd: int) -> tuple[float, float]:
+    """pencil_checks for half-bandwidth kd."""
+    count, n = vectors.shape
+    # The Gram matrix's upper triangle, each entry a dot product over four interleaved
+    # partial sums (independent chains: the sum's order is free, it is only measured).
     orth = 0.0
+    body = n - n % 4
     for i in range(count):
         for k in range(i, count):
-            gram[k] = 0.0
-        for j in range(n):
-            v = vectors[i, j]
-            for k in range(i, count):
-                gram[k] += v * mvt[j, k]
-        for k in range(i, count):
-            orth = max(orth, abs(gram[k] - (1.0 if k == i else 0.0)))
+            a0 = a1 = a2 = a3 = 0.0
+            for j in range(0, body, 4):
+                a0 += vectors[i, j] * mvectors[k, j]
+                a1 += vectors[i, j + 1] * mvectors[k, j + 1]
+                a2 += vectors[i, j + 2] * mvectors[k, j + 2]
+                a3 += vectors[i, j + 3] * mvectors[k, j + 3]
+            for j in range(body, n):
+                a0 += vectors[i, j] * mvectors[k, j]
+            dot = (a0 + a1) + (a2 + a3)
+            orth = max(orth, abs(dot - (1.0 if k == i else 0.0)))
     worst = 0.0
+    kv = np.empty(n)
     for i in range(count):
+        _band_matvec(kband, vectors[i], kv, kd)
         residual = 0.0
         scale = 0.0
         for r in range(n):
-            kv = _row(kband, vectors[i], r, min(kd, r), min(kd, n - 1 - r))
-            residual = max(residual, abs(kv - values[i] * mvectors[i, r]))
+            residual = max(residual, abs(kv[r] - values[i] * mvectors[i, r]))
             scale = max(scale, abs(mvectors[i, r]))
         unit = 2.220446049250313e-16 * lam_max * scale
         if unit > 0.0:
@@ -394,6 +404,6 @@ def banded_eigenpairs(kband: np.ndarray, mband: np.ndarray, start: np.ndarray,
     inverse_iteration(kband, mband, values[:mine], start, vectors[:mine], mvectors[:mine])
     if mine == 0:
         return info, 0, 0.0, 0.0
-    orth, residual = pencil_checks(kband, mband, values[:mine], vectors[:mine],
-                                   mvectors[:mine], values[values.shape[0] - 1])
+    orth, residual = pencil_checks(kband, values[:mine], vectors[:mine], mvectors[:mine],
+                                   values[values.shape[0] - 1])
     return info, mine, orth, residual

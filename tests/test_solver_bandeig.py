@@ -157,8 +157,8 @@ def test_a_vector_carrying_an_unreturned_mode_goes_to_the_dense_solver(
         info, made, _, _ = kernel(kband, mband, start, values, vectors, mvectors, others)
         vectors[made - 1] += 1e-8 * exact[:, 0]
         mvectors[made - 1] = m @ vectors[made - 1]
-        orth, residual = pencil_checks(kband, mband, values[:made], vectors[:made],
-                                       mvectors[:made], values[-1])
+        orth, residual = pencil_checks(kband, values[:made], vectors[:made], mvectors[:made],
+                                       values[-1])
         assert orth <= ORTHOGONALITY and residual > RESIDUAL  # as the docstring says
         return info, made, orth, residual
 
@@ -286,3 +286,24 @@ def test_apart_dofs_at_either_end_of_the_spectrum(where: str) -> None:
     ref = scipy.linalg.eigh(k, m, eigvals_only=True)[:count]
     assert np.allclose(vals, ref, rtol=1e-12, atol=1e-12)  # eigh's own error, ~1e-15 here
     assert np.allclose(vecs.T @ m @ vecs, np.eye(count), atol=1e-12)
+
+
+def test_pencil_checks_measure_what_numpy_measures() -> None:
+    """The kernel's two checks against the same figures from numpy's dense products, on
+    perturbed vectors (a 1e-9 share of a neighbour, so both figures are far from 0): equal
+    to rounding. The Gram entries are O(1) sums of ~200 terms (their order differs: 1e-14
+    absolute, against figures of ~1e-9); a residual is the difference of K v and lambda M v,
+    each summed in another order and rounded by a few eps of terms up to ~lambda_max |M v|:
+    a few of the ratio's units (eps lambda_max |M v|) apart, held to RESIDUAL's 64."""
+    k, m = _pencil(bat_modal(load_bat("ash"), 0.7))
+    vals, vecs = scipy.linalg.eigh(k, m, subset_by_index=(0, 9))
+    vecs[:, 4] += 1e-9 * vecs[:, 5]
+    lam_max = 2.0 * vals[-1]  # any scale: the ratio is linear in 1 / lam_max
+    v = np.ascontiguousarray(vecs.T)
+    mv = v @ m
+    orth, residual = pencil_checks(lower_band(k, 3), vals, v, mv, lam_max)
+    assert abs(orth - np.max(np.abs(v @ mv.T - np.eye(10)))) <= 1e-14
+    ratio = (np.abs(v @ k - vals[:, None] * mv).max(axis=1)
+             / (EPS * lam_max * np.abs(mv).max(axis=1)))
+    assert residual == pytest.approx(ratio.max(), abs=RESIDUAL)
+    assert orth > 1e-10 and residual > RESIDUAL  # the perturbation is what both see
