@@ -5,8 +5,11 @@ dsbgst, dsbtrd, no vectors, O(n^2 kd)) and dsterf. Vectors: inverse iteration on
 banded K - lambda M itself, O(n kd^2) each. LAPACK's own banded drivers (dsbgvx)
 accumulate the n x n transforms for the vectors instead, O(n^3), no faster than the dense
 solver at the bat's n ~ 200; and its band LU and solve (dgbtrf, dgbtrs) call a BLAS
-routine per column, ~80 us an eigenvalue (one LU, two solves) at that n against ~18 us
-for band_lu and band_solve here, which are their steps for one right-hand side, inline.
+routine per column, ~80 us an eigenvalue (one LU, two solves) at that n against ~13 us
+for band_lu and band_solve here, which are their steps for one right-hand side, inline,
+compiled for the band's width as a constant (the beam's 3, the ring hoop's 4): loops of
+fixed trip count, split where the band's ends shorten them, the same arithmetic in the
+same order as the general loops (the vectors are theirs to the bit).
 
 The LAPACK routines are scipy's (scipy.linalg.cython_lapack), bound to symbol names that
 the compiled code refers to by name, so the kernel can be cached (a ctypes pointer in the
