@@ -204,6 +204,7 @@ class _Prepared:
     slots: np.ndarray  # node_slots of the connectivity
     ref_chunked: np.ndarray  # chunked reference data
     state0: np.ndarray  # chunked element state of the unstrained ball
+    m_ball: float  # the ball's mass (kg) from the lumped nodal masses, 2 pi sum(mass)
     # Writable copies of the kernels' inputs that they only read, handed to run_impact and
     # stored_energy alone: the kernels were compiled for writable arrays (a read-only one
     # would compile them a second time), and one copy here saves nine an impact.
@@ -251,7 +252,8 @@ def _prepared(ball: Ball, mesh: str, opts: FEOptions, w0_m: float) -> _Prepared:
     inputs = _KernelInputs(par.copy(), mass.copy(), on_axis.copy(), ref.copy(), kpen.copy(),
                            conn.copy(), runs.copy(), slots.copy(), ref_chunked.copy())
     prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen, conn, runs, slots,
-                     ref_chunked, el.chunked(np.hstack([cbar, hist])), inputs)
+                     ref_chunked, el.chunked(np.hstack([cbar, hist])),
+                     2.0 * math.pi * mass.sum(), inputs)
     for arr in (par, x, mass, on_axis, ref, kpen, prep.conn, prep.runs, prep.slots,
                 prep.ref_chunked, prep.state0):
         arr.setflags(write=False)
@@ -327,10 +329,13 @@ def impact(
 
     n = int(info[kn.I_SAMPLES])
     t_s, force, vel, surf = bufs[:, :n].copy()
-    mass = prep.mass
-    m_ball = 2.0 * math.pi * mass.sum()
+    mass, m_ball = prep.mass, prep.m_ball
     v_com = 2.0 * math.pi * float(mass @ v[:, 1]) / m_ball
-    hist = np.ascontiguousarray(el.unchunked(state, ne, el.N_STATE)[:, 4:])
+    # The Maxwell arms' history (the state's last four of N_STATE columns), unchunked in one
+    # copy: (chunk, column, element) -> (element, column).
+    nc = state.shape[0]
+    hist = np.ascontiguousarray(state.reshape(nc, el.N_STATE, el.CHUNK)[:, 4:, :]
+                                .transpose(0, 2, 1).reshape(nc * el.CHUNK, -1)[:ne])
     strain = 2.0 * math.pi * el.stored_energy(x, grid.elements, inputs.ref, hist, inputs.par)
     return ImpactResult(
         t_s=t_s,
@@ -343,7 +348,7 @@ def impact(
         pulse_width_s=pulse_width(t_s, force, 0.01),
         q_final=q,
         qd_final=qd,
-        ledger=_ledger(ball, speed, target, mass, v, strain, q, qd, info),
+        ledger=_ledger(ball, speed, target, mass, m_ball, v_com, v, strain, q, qd, info),
         steps=int(info[kn.I_STEPS]),
         n_elements=grid.n_elements,
         dt_s=prep.dt0,
@@ -375,17 +380,18 @@ def _ledger(
     speed: float,
     target: ModalTarget,
     mass: np.ndarray,
+    m_ball: float,
+    v_com: float,
     v: np.ndarray,
     strain_j: float,
     q: np.ndarray,
     qd: np.ndarray,
     info: np.ndarray,
 ) -> EnergyLedger:
-    """The energy ledger from the end state (v^n per radian masses, target modes)."""
-    m_ball = 2.0 * math.pi * mass.sum()
-    v_com = 2.0 * math.pi * float(mass @ v[:, 1]) / m_ball
+    """The energy ledger from the end state (v^n per radian masses, ball mass m_ball kg and
+    centre-of-mass velocity v_com m/s, target modes)."""
     kinetic = math.pi * float(mass @ (v**2).sum(axis=1))
-    rigid_in, vib_in = target.energies(target.q0, target.qd0)
+    rigid_in, vib_in = target.initial_energies
     rigid_out, vib_out = target.energies(q, qd)
     return EnergyLedger(
         kinetic_in=0.5 * ball.mass_kg * speed**2 + rigid_in + vib_in,

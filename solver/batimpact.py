@@ -17,11 +17,11 @@ import numpy as np
 from . import ballfe
 from .ball import Ball
 from .bat import Bat
-from .batmodal import bat_modal, swing_omega
+from .batmodal import BatModal, bat_modal, swing_omega
 from .batresponse import bat_response, swing_target
 from .errors import ModelError
 from .grip import Grip
-from .pivotfilter import DEFAULT_CUTOFF_HZ, check_cutoff, lowpass
+from .pivotfilter import DEFAULT_CUTOFF_HZ, check_cutoff, lowpass_checked
 
 GRIP_END_M = 0.250  # the fixture's two rubber grips hold the bat up to here (from the knob)
 # The bat's response (pivot reaction, stress) is followed this long from first contact: the
@@ -124,6 +124,14 @@ def check_impact_inputs(bat: Bat, location_m: float, swing_speed_m_s: float,
         )
 
 
+def _free_nodes(modal: BatModal) -> np.ndarray:
+    """The beam's nodes outside the grips (x >= GRIP_END_M), found once per model."""
+    free = modal.derived.get("free_nodes")
+    if free is None:
+        free = modal.derived.setdefault("free_nodes", np.flatnonzero(modal.beam.x >= GRIP_END_M))
+    return free
+
+
 def bat_impact(
     bat: Bat,
     ball: Ball,
@@ -146,13 +154,15 @@ def bat_impact(
     modal = bat_modal(bat, location_m, n_modes=n_modes, grip=grip)
     omega1 = swing_omega(bat, swing_speed_m_s)
     run = ballfe.impact(ball, pitch_speed_m_s, swing_target(modal, omega1), mesh=mesh,
-                       options=options)
-    touching = run.force_N > 0
-    t_first = float(run.t_s[np.argmax(touching)]) if touching.any() else 0.0
+                        options=options)
+    n = len(run.t_s)
+    first = int(np.argmax(run.force_N > 0))  # 0 if the ball never pushed
+    t_first = float(run.t_s[first]) if run.force_N[first] > 0 else 0.0
     tail = np.arange(run.t_s[-1] + RESPONSE_SAMPLE_S, t_first + RESPONSE_WINDOW_S,
                      RESPONSE_SAMPLE_S)
     t_all = np.concatenate([run.t_s, tail])
-    f_all = np.concatenate([run.force_N, np.zeros_like(tail)])
+    f_all = np.zeros(len(t_all))
+    f_all[:n] = run.force_N
     resp = bat_response(modal, omega1, t_all, f_all)
     omega2 = modal.omega_of(run.qd_final)
     r = location_m - bat.pivot_m
@@ -160,12 +170,12 @@ def bat_impact(
     approach = pitch_speed_m_s + omega1 * r
     # Inside the grips the fixture, not the bat, takes the load (and the rigid pin of the
     # model overstates the knob's whip there): report the peak where the bat is free.
-    free = np.flatnonzero(resp.x_m >= GRIP_END_M)
+    free = _free_nodes(modal)
     i_peak = int(free[np.argmax(resp.peak_stress_Pa[free])])
     i_core = (i_peak if resp.peak_core_stress_Pa is resp.peak_stress_Pa
               else int(free[np.argmax(resp.peak_core_stress_Pa[free])]))
-    grid, filtered = lowpass(t_all, resp.pivot_reaction_N, reaction_cutoff_hz,
-                             RESPONSE_SAMPLE_S)
+    grid, filtered = lowpass_checked(t_all, resp.pivot_reaction_N, reaction_cutoff_hz,
+                                     RESPONSE_SAMPLE_S)
     ledger = run.ledger.as_dict()
     energy = {
         "kinetic_in_J": ledger["kinetic_in"],

@@ -15,10 +15,11 @@ the barrel's modal damping dissipated.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 
 from .bat import Bat
 from .batmodal import CACHE_SIZE, BatModal
@@ -50,21 +51,20 @@ def moment_matrix(modal: BatModal) -> np.ndarray:
     An element's end moments from its stiffness; at inner nodes the two neighbours' values
     are averaged (they differ only by the element's inertia loading).
     """
-    x = modal.beam.x
-    n = len(x)
+    n = len(modal.beam.x)
     out = np.zeros((n, 2 * n))
     ke = modal.beam.k_el
     # Row e takes element e-1's right-end row, then minus element e's left-end row (the
     # moment on its left end, sign to internal moment): in that order, as an element loop
-    # would add them. The rows of one element are written at once, through a strided view
-    # of out's element blocks (row e, DOFs 2e..2e+3).
-    e = np.arange(n - 1)
-    cols = 2 * e[:, None] + np.arange(4)[None, :]
-    out[e[:, None] + 1, cols] += ke[:, 3]
-    out[e[:, None], cols] -= ke[:, 1]
-    count = np.full(n, 2.0)
-    count[[0, -1]] = 1.0
-    return out / count[:, None]
+    # would add them. Element e's block (row e or e + 1, DOFs 2e..2e+3) lies 2n + 2 entries
+    # after element e-1's in the flat array: one strided view holds every element's block.
+    flat = out.reshape(-1)
+    step = (2 * n + 2) * flat.strides[0], flat.strides[0]
+    right, left = as_strided(flat[2 * n:], (n - 1, 4), step), as_strided(flat, (n - 1, 4), step)
+    right += ke[:, 3]
+    left -= ke[:, 1]
+    out[1:-1] /= 2.0  # inner nodes: the mean of the two elements' values
+    return out
 
 
 def outer_fibre_factor(modal: BatModal, layer: int = -1, sec: Section | None = None,
@@ -140,6 +140,17 @@ class ResponseMaps:
     at_rest: ModalTarget | None = None
     stress_t: np.ndarray | None = None
     core_stress_t: np.ndarray | None = None
+    # The last few swings' targets and their energies, by the swing's rate (rad/s): a
+    # session's or a bench's shots at one location repeat the rate (see swing_target).
+    swings: dict = field(default_factory=dict, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class Swing:
+    """The model's target swinging at one rate, and its energies at first contact (J)."""
+
+    target: ModalTarget
+    energy_in: tuple[float, float]  # (rigid, vibration), as ledger_terms splits them
 
 
 @dataclass(frozen=True)
@@ -193,7 +204,8 @@ def _maps(modal: BatModal) -> ResponseMaps:
     mom = moment_matrix(modal) @ full_shapes[:nbeam]  # (n_nodes, nm)
     outer, inner = _fibre_factors(modal.bat, modal.beam.x, modal.n_elements)
     stress = mom * outer[:, None]
-    core = mom * inner[:, None]
+    # Without a sleeve both fibres are the one layer's: the core's map is the outer one.
+    core = stress if np.array_equal(outer, inner) else mom * inner[:, None]
     if modal.grip is None:
         pivot = (_pivot_row(modal, 0) @ modal.shapes, np.zeros(nm),
                  _pivot_row(modal, 1) @ modal.shapes)
@@ -204,7 +216,8 @@ def _maps(modal: BatModal) -> ResponseMaps:
         pivot = (-modal.grip.stiffness_N_m * psi, -modal.grip.damping_N_s_m * psi,
                  np.zeros(nm))
         damped = damped_modes(modal)
-    stress_t, core_t = np.ascontiguousarray(stress.T), np.ascontiguousarray(core.T)
+    stress_t = np.ascontiguousarray(stress.T)
+    core_t = stress_t if core is stress else np.ascontiguousarray(core.T)
     for arr in (*pivot, stress, core, stress_t, core_t):
         arr.setflags(write=False)
     return ResponseMaps(*pivot, stress, core, damped, modal.target(0.0), stress_t, core_t)
@@ -218,26 +231,46 @@ def _pivot_row(modal: BatModal, which: int) -> np.ndarray:
         return modal.full[which][modal.pivot_dof, modal.free]
     band = modal.beam.k_band if which == 0 else modal.beam.m_band
     p, kd, free = modal.pivot_dof, band.shape[1] - 1, modal.free
+    cols = np.arange(max(p - kd, 0), min(p + kd, band.shape[0] - 1) + 1)
+    at = np.minimum(np.searchsorted(free, cols), len(free) - 1)
+    kept = free[at] == cols  # the band's columns that are free DOFs
     row = np.zeros(len(free))
-    for j in range(max(p - kd, 0), min(p + kd, band.shape[0] - 1) + 1):
-        at = int(np.searchsorted(free, j))
-        if at < len(free) and free[at] == j:
-            row[at] = band[min(p, j), abs(p - j)]
+    row[at[kept]] = band[np.minimum(p, cols[kept]), np.abs(p - cols[kept])]
     return row
+
+
+# Swings kept per model: a few rates cover a session's or a study's repeated shots, and a
+# sweep of rates (a target ~3 KB each) does not grow the model without bound.
+SWINGS_KEPT = 4
 
 
 def swing_target(modal: BatModal, omega_rad_s: float) -> ModalTarget:
     """modal.target(omega_rad_s), the bat swinging at omega_rad_s (rad/s) about the pivot,
     made from the model's target at rest (kept with its response maps)."""
-    rest = response_maps(modal).at_rest
-    qd0 = np.zeros(rest.n_modes)
-    qd0[0] = omega_rad_s * np.sqrt(modal.moi_kgm2)  # as BatModal.target writes it
-    return rest.with_rates(qd0)
+    return swing(modal, omega_rad_s).target
+
+
+def swing(modal: BatModal, omega_rad_s: float) -> Swing:
+    """The model's Swing at omega_rad_s (rad/s): made once per rate, the last few kept."""
+    kept = response_maps(modal).swings
+    key = float(omega_rad_s).hex()  # by the bits: -0.0 and 0.0 make different rates' signs
+    out = kept.get(key)
+    if out is None:
+        rest = response_maps(modal).at_rest
+        qd0 = np.zeros(rest.n_modes)
+        qd0[0] = omega_rad_s * np.sqrt(modal.moi_kgm2)  # as BatModal.target writes it
+        target = rest.with_rates(qd0)
+        out = Swing(target, mode_energies(modal.omega, target.q0, target.qd0))
+        if len(kept) >= SWINGS_KEPT:
+            del kept[next(iter(kept))]  # the oldest
+        kept[key] = out
+    return out
 
 
 def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarray) -> BatResponse:
     """Pivot reaction and peak outer-fibre bending stress of a bat under contact force F(t)."""
-    target = swing_target(modal, omega1)
+    at = swing(modal, omega1)
+    target = at.target
     nt, nm = len(t), len(modal.omega)
     t = np.ascontiguousarray(t, dtype=np.float64)
     force = np.ascontiguousarray(force, dtype=np.float64)
@@ -257,8 +290,8 @@ def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarra
             maps.pivot_q, maps.pivot_qdd, maps.stress_t, maps.core_stress_t, sleeved,
             reaction, stress, core, q_end, qd_end)
         return BatResponse(t, reaction, modal.beam.x, stress, q_end, qd_end, core,
-                           ledger_terms(modal, target.q0, target.qd0, q_end, qd_end, work,
-                                        0.0, 0.0, structural))
+                           ledger_terms(at.energy_in, mode_energies(modal.omega, q_end, qd_end),
+                                        work, 0.0, 0.0, structural))
     q = np.empty((nt, nm))
     qd = np.empty((nt, nm))
     _damped_history(maps.damped, target.phi, target.q0, target.qd0, t, force, q, qd)
@@ -318,22 +351,23 @@ def response_ledger(modal: BatModal, phi: np.ndarray, t: np.ndarray, force: np.n
         stored = 0.5 * modal.grip.stiffness_N_m * float(q[-1] @ psi) ** 2
     zeta = modal.zeta
     structural = integral(qd**2 @ (2.0 * zeta * modal.omega)) if np.any(zeta > 0.0) else 0.0
-    return ledger_terms(modal, q[0], qd[0], q[-1], qd[-1], work, lost, stored, structural)
+    return ledger_terms(mode_energies(modal.omega, q[0], qd[0]),
+                        mode_energies(modal.omega, q[-1], qd[-1]), work, lost, stored, structural)
 
 
-def ledger_terms(modal: BatModal, q_in: np.ndarray, qd_in: np.ndarray, q_out: np.ndarray,
-                 qd_out: np.ndarray, work: float, lost: float, stored: float,
-                 structural: float) -> dict[str, float]:
-    """response_ledger's dict (J) from the states at both ends and the integrated terms."""
-    omega = modal.omega
+def mode_energies(omega: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
+    """(rigid, vibration) energy (J) of a modal state q, qd of modes at omega (rad/s)."""
     rigid = omega == 0.0
+    e = 0.5 * qd**2 + 0.5 * (omega * q) ** 2
+    return float(e[rigid].sum()), float(e[~rigid].sum())
 
-    def split(q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
-        e = 0.5 * qd**2 + 0.5 * (omega * q) ** 2
-        return float(e[rigid].sum()), float(e[~rigid].sum())
 
-    rigid_in, vib_in = split(q_in, qd_in)
-    rigid_out, vib_out = split(q_out, qd_out)
+def ledger_terms(energy_in: tuple[float, float], energy_out: tuple[float, float], work: float,
+                 lost: float, stored: float, structural: float) -> dict[str, float]:
+    """response_ledger's dict (J) from the (rigid, vibration) energies at both ends and the
+    integrated terms."""
+    rigid_in, vib_in = energy_in
+    rigid_out, vib_out = energy_out
     return {"bat_in_J": rigid_in + vib_in, "work_by_ball_J": work, "bat_rigid_J": rigid_out,
             "bat_vibration_J": vib_out, "grip_stored_J": stored, "grip_dissipated_J": lost,
             "dissipated_structural_J": structural,

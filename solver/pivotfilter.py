@@ -37,13 +37,15 @@ def lowpass(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
             sample_s: float) -> tuple[np.ndarray, np.ndarray]:
     """(uniform times s, zero-phase Butterworth-filtered signal) of a sampled history."""
     check_cutoff(cutoff_hz, sample_s)
+    return lowpass_checked(t_s, signal, cutoff_hz, sample_s)
+
+
+def lowpass_checked(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
+                    sample_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """lowpass for a cut-off already passed by check_cutoff (Hz; sample_s s)."""
     grid = np.arange(t_s[0], t_s[-1] + 0.5 * sample_s, sample_s)
     uniform = np.interp(grid, t_s, signal)
-    sos, zi = _sections(float(cutoff_hz), float(sample_s))
-    # scipy.signal.sosfiltfilt's default odd padding: 3 (2 n_sections + 1) samples, less
-    # the sections' zeros and poles at the origin (none for a low-pass Butterworth).
-    edge = 3 * (2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()),
-                                           int((sos[:, 5] == 0).sum())))
+    sos, zi, edge = _sections(float(cutoff_hz), float(sample_s))
     if uniform.shape[0] <= edge:
         raise ModelError(f"reaction history of {uniform.shape[0]} samples is too short to "
                          f"filter: need more than {edge}")
@@ -53,14 +55,18 @@ def lowpass(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
 
 
 @lru_cache(maxsize=16)
-def _sections(cutoff_hz: float, sample_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """The filter's second-order section (1, 6) and its step-response initial state (1, 2)
-    (scipy.signal's butter and sosfilt_zi, to round-off), designed once per cut-off and
-    sampling."""
+def _sections(cutoff_hz: float, sample_s: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """The filter's second-order section (1, 6), its step-response initial state (1, 2)
+    (scipy.signal's butter and sosfilt_zi, to round-off) and the padding (samples at each
+    end), designed once per cut-off and sampling."""
     b, a = lowpass_biquad(cutoff_hz, 1.0 / sample_s)
     sos = np.concatenate([b, a])[np.newaxis, :]
     # One section: sosfilt_zi's scale (the DC gain of the sections before it) is 1.
     zi = step_state(b, a)[np.newaxis, :]
     sos.setflags(write=False)
     zi.setflags(write=False)
-    return sos, zi
+    # scipy.signal.sosfiltfilt's default odd padding: 3 (2 n_sections + 1) samples, less
+    # the sections' zeros and poles at the origin (none for a low-pass Butterworth).
+    edge = 3 * (2 * sos.shape[0] + 1 - min(int((sos[:, 2] == 0).sum()),
+                                           int((sos[:, 5] == 0).sum())))
+    return sos, zi, edge

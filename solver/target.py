@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -20,10 +21,11 @@ from .errors import ModelError
 
 def _vector(name: str, value: object, n: int | None) -> np.ndarray:
     """A finite float64 C-contiguous 1-D copy of value, of length n if n is given."""
-    arr = np.ascontiguousarray(np.asarray(value, dtype=np.float64).reshape(-1)).copy()
+    # np.array copies (always) into a C-ordered array, so the flat view is contiguous.
+    arr = np.array(value, dtype=np.float64, order="C").reshape(-1)
     if n is not None and arr.shape[0] != n:
         raise ModelError(f"ModalTarget: {name} has {arr.shape[0]} entries, expected {n}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ModelError(f"ModalTarget: {name} has non-finite entries")
     arr.setflags(write=False)
     return arr
@@ -50,13 +52,13 @@ class ModalTarget:
     def __post_init__(self) -> None:
         omega = _vector("omega_rad_s", self.omega_rad_s, None)
         n = omega.shape[0]
-        rigid = np.ascontiguousarray(np.asarray(self.rigid, dtype=bool).reshape(-1)).copy()
+        rigid = np.array(self.rigid, dtype=bool, order="C").reshape(-1)
         if rigid.shape[0] != n:
             raise ModelError(f"ModalTarget: rigid has {rigid.shape[0]} entries, expected {n}")
         rigid.setflags(write=False)
-        if np.any(omega < 0.0):
+        if (omega < 0.0).any():
             raise ModelError("ModalTarget: omega_rad_s must be >= 0")
-        if np.any(omega[rigid] != 0.0):
+        if (omega[rigid] != 0.0).any():
             raise ModelError("ModalTarget: a rigid-body mode must have omega_rad_s = 0")
         object.__setattr__(self, "omega_rad_s", omega)
         object.__setattr__(self, "phi", _vector("phi", self.phi, n))
@@ -64,7 +66,7 @@ class ModalTarget:
         object.__setattr__(self, "qd0", _vector("qd0", self.qd0, n))
         object.__setattr__(self, "rigid", rigid)
         zeta = _vector("zeta", np.zeros(n) if self.zeta is None else self.zeta, n)
-        if np.any(zeta < 0.0) or np.any(zeta >= 1.0) or np.any(zeta[rigid] != 0.0):
+        if ((zeta < 0.0) | (zeta >= 1.0)).any() or (zeta[rigid] != 0.0).any():
             raise ModelError("ModalTarget: zeta must be in [0, 1), and 0 for rigid-body modes")
         object.__setattr__(self, "zeta", zeta)
 
@@ -77,6 +79,7 @@ class ModalTarget:
         """
         out = object.__new__(ModalTarget)
         out.__dict__.update(self.__dict__)
+        out.__dict__.pop("initial_energies", None)  # this target's own, of its own rates
         object.__setattr__(out, "qd0", _vector("qd0", qd0, self.n_modes))
         return out
 
@@ -94,6 +97,11 @@ class ModalTarget:
     def wd0_m_s(self) -> float:
         """Initial contact-point velocity (m/s, along z)."""
         return float(self.phi @ self.qd0)
+
+    @cached_property
+    def initial_energies(self) -> tuple[float, float]:
+        """(rigid-mode, vibration-mode) energy (J) at first contact, energies(q0, qd0)."""
+        return self.energies(self.q0, self.qd0)
 
     def energies(self, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
         """(rigid-mode, vibration-mode) energy (J) of a modal state q, qd."""

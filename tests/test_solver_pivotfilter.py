@@ -21,7 +21,7 @@ def test_kernel_is_scipys_filtfilt_to_the_bit(cutoff_hz: float, n: int) -> None:
     # padding or direction comes near it. n = 10 is the shortest history the default
     # padding (9 samples) allows. The start state is scipy's too (ours differs by round-off
     # amplified by the section's conditioning: tests/test_solver_butterworth.py).
-    sos, _ = _sections(cutoff_hz, 5e-6)
+    sos, _, _ = _sections(cutoff_hz, 5e-6)
     zi = np.ascontiguousarray(scipy.signal.sosfilt_zi(sos.copy()))
     x = 1e3 * np.random.default_rng(n).standard_normal(n)
     ours, theirs = sosfiltfilt(sos, zi, x, 9), scipy.signal.sosfiltfilt(sos.copy(), x)
