@@ -325,7 +325,8 @@ def impact(
         *bufs,
         info,
     )
-    _raise_on_failure(ball, speed, info)
+    if info[kn.I_STATUS] != 0.0:
+        _raise_on_failure(ball, speed, info)
 
     n = int(info[kn.I_SAMPLES])
     t_s, force, vel, surf = bufs[:, :n].copy()
@@ -363,16 +364,26 @@ def pulse_width(t_s: np.ndarray, force_N: np.ndarray, fraction: float) -> float:
     peak = force_N.max() if force_N.size else 0.0
     if force_N.size < 2 or peak <= 0.0:
         return 0.0
-    level = fraction * peak
+    level = float(fraction * peak)
     above = np.flatnonzero(force_N >= level)
     i, j = int(above[0]), int(above[-1])
     t_up, t_down = float(t_s[i]), float(t_s[j])
     if i > 0:
-        t_up = float(np.interp(level, [force_N[i - 1], force_N[i]], [t_s[i - 1], t_s[i]]))
+        t_up = _crossing(level, float(force_N[i - 1]), float(force_N[i]), float(t_s[i - 1]), t_up)
     if j < force_N.size - 1:
-        # interp wants increasing abscissae: read the falling edge backwards.
-        t_down = float(np.interp(level, [force_N[j + 1], force_N[j]], [t_s[j + 1], t_s[j]]))
+        # Read the falling edge backwards, so that the force rises along it too.
+        t_down = _crossing(level, float(force_N[j + 1]), float(force_N[j]), float(t_s[j + 1]),
+                           t_down)
     return float(t_down - t_up)
+
+
+def _crossing(level: float, f_below: float, f_at: float, t_below: float, t_at: float) -> float:
+    """Time (s) where the force, linear from f_below < level at t_below to f_at >= level at
+    t_at, reaches level: np.interp(level, [f_below, f_at], [t_below, t_at])'s arithmetic
+    (its slope, then one product and one sum), without building its two arrays."""
+    if level == f_at:
+        return t_at
+    return (t_at - t_below) / (f_at - f_below) * (level - f_below) + t_below
 
 
 def _ledger(

@@ -260,7 +260,7 @@ def swing(modal: BatModal, omega_rad_s: float) -> Swing:
         qd0 = np.zeros(rest.n_modes)
         qd0[0] = omega_rad_s * np.sqrt(modal.moi_kgm2)  # as BatModal.target writes it
         target = rest.with_rates(qd0)
-        out = Swing(target, mode_energies(modal.omega, target.q0, target.qd0))
+        out = Swing(target, mode_energies(modal, target.q0, target.qd0))
         if len(kept) >= SWINGS_KEPT:
             del kept[next(iter(kept))]  # the oldest
         kept[key] = out
@@ -290,7 +290,7 @@ def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarra
             maps.pivot_q, maps.pivot_qdd, maps.stress_t, maps.core_stress_t, sleeved,
             reaction, stress, core, q_end, qd_end)
         return BatResponse(t, reaction, modal.beam.x, stress, q_end, qd_end, core,
-                           ledger_terms(at.energy_in, mode_energies(modal.omega, q_end, qd_end),
+                           ledger_terms(at.energy_in, mode_energies(modal, q_end, qd_end),
                                         work, 0.0, 0.0, structural))
     q = np.empty((nt, nm))
     qd = np.empty((nt, nm))
@@ -351,14 +351,21 @@ def response_ledger(modal: BatModal, phi: np.ndarray, t: np.ndarray, force: np.n
         stored = 0.5 * modal.grip.stiffness_N_m * float(q[-1] @ psi) ** 2
     zeta = modal.zeta
     structural = integral(qd**2 @ (2.0 * zeta * modal.omega)) if np.any(zeta > 0.0) else 0.0
-    return ledger_terms(mode_energies(modal.omega, q[0], qd[0]),
-                        mode_energies(modal.omega, q[-1], qd[-1]), work, lost, stored, structural)
+    return ledger_terms(mode_energies(modal, q[0], qd[0]),
+                        mode_energies(modal, q[-1], qd[-1]), work, lost, stored, structural)
 
 
-def mode_energies(omega: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
-    """(rigid, vibration) energy (J) of a modal state q, qd of modes at omega (rad/s)."""
-    rigid = omega == 0.0
+def mode_energies(modal: BatModal, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
+    """(rigid, vibration) energy (J) of a modal state q, qd of the model's modes."""
+    omega = modal.omega
     e = 0.5 * qd**2 + 0.5 * (omega * q) ** 2
+    first = modal.derived.get("rigid_first")
+    if first is None:  # is the one rigid mode mode 0 (the rotation)? Once per model.
+        rigid = omega == 0.0
+        first = modal.derived.setdefault("rigid_first", bool(rigid[0] and not rigid[1:].any()))
+    if first:
+        return float(e[0]), float(e[1:].sum())  # the masks' sums, over a view, no copies
+    rigid = omega == 0.0
     return float(e[rigid].sum()), float(e[~rigid].sum())
 
 

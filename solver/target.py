@@ -103,11 +103,18 @@ class ModalTarget:
         """(rigid-mode, vibration-mode) energy (J) at first contact, energies(q0, qd0)."""
         return self.energies(self.q0, self.qd0)
 
+    @cached_property
+    def rigid_first(self) -> bool:
+        """True if the one rigid mode is mode 0 (a bat's rotation), the rest vibration."""
+        return self.n_modes > 1 and bool(self.rigid[0]) and not self.rigid[1:].any()
+
     def energies(self, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
         """(rigid-mode, vibration-mode) energy (J) of a modal state q, qd."""
         kinetic = 0.5 * qd**2
         strain = 0.5 * (self.omega_rad_s * q) ** 2
         total = kinetic + strain
+        if self.rigid_first:  # the same sums as the masks', over a view, without copies
+            return float(total[0]), float(total[1:].sum())
         return float(total[self.rigid].sum()), float(total[~self.rigid].sum())
 
 
