@@ -126,8 +126,11 @@ def pinned_response(
                 modal_coefficients(omega, zeta, h, c, s, c2, c22, k21)
             f_mean = 0.5 * (force[i - 1] + force[i])
             w, _ = modal_advance(omega, phi, q, qd, f_mean, c, s, c2, c22, k21, qn, qdn)
-            q, qn = qn, q
-            qd, qdn = qdn, qd
+            # Copied back rather than the arrays swapped: rebinding array variables costs
+            # reference counting (atomic operations) at every sample.
+            for k in range(nm):
+                q[k] = qn[k]
+                qd[k] = qdn[k]
             work -= f_mean * (w - w_prev)
             w_prev = w
             if damped:
