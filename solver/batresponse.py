@@ -25,6 +25,7 @@ from .bat import Bat
 from .batmodal import CACHE_SIZE, BatModal
 from .batresponse_kernels import complex_mode_history, pinned_response
 from .beam import uniform_beam
+from .errors import ModelError
 from .section import Layer, Section, layers, section
 from .target import ModalTarget
 
@@ -220,7 +221,27 @@ def _maps(modal: BatModal) -> ResponseMaps:
     core_t = stress_t if core is stress else np.ascontiguousarray(core.T)
     for arr in (*pivot, stress, core, stress_t, core_t):
         arr.setflags(write=False)
-    return ResponseMaps(*pivot, stress, core, damped, modal.target(0.0), stress_t, core_t)
+    return ResponseMaps(*pivot, stress, core, damped, _at_rest(modal), stress_t, core_t)
+
+
+def _at_rest(modal: BatModal) -> ModalTarget:
+    """modal.target(0.0), made from the model's arrays without ModalTarget's checks: the
+    eigen-solution's frequencies are >= 0 (the rotation's exactly 0), its shapes finite and
+    the shell's damping ratios in [0, 1) by construction (solver/batmodal.py, shell.py); the
+    contact's mode values are checked, as the one product made here."""
+    nm = len(modal.omega)
+    # Contiguous as the kernels take them (no copy where they already are, as a bat's are).
+    omega, phi = np.ascontiguousarray(modal.omega), np.ascontiguousarray(modal.contact_phi)
+    zeta = modal.zeta
+    if not np.isfinite(phi).all():
+        raise ModelError(f"the modal model of '{modal.bat.name}' at {modal.location_m:g} m "
+                         "has non-finite mode values at the contact")
+    zeros = np.zeros(nm)
+    rigid = np.zeros(nm, dtype=bool)
+    rigid[0] = True  # as BatModal.target marks it: the rotation about the pivot
+    for arr in (omega, phi, zeta, zeros, rigid):
+        arr.setflags(write=False)
+    return ModalTarget.of_checked(omega, phi, zeros, zeros, rigid, zeta)
 
 
 def _pivot_row(modal: BatModal, which: int) -> np.ndarray:

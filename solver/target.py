@@ -83,6 +83,19 @@ class ModalTarget:
         object.__setattr__(out, "qd0", _vector("qd0", qd0, self.n_modes))
         return out
 
+    @classmethod
+    def of_checked(cls, omega_rad_s: np.ndarray, phi: np.ndarray, q0: np.ndarray,
+                   qd0: np.ndarray, rigid: np.ndarray, zeta: np.ndarray) -> ModalTarget:
+        """A target from arrays its maker has already made sound: float64 (rigid bool),
+        1-D of one length, C-contiguous, read-only, finite, omega >= 0 and 0 at the rigid
+        modes, zeta in [0, 1) and 0 there. A bat's modal model (solver/batmodal.py) makes
+        its modes so; a repeated check costs an impact ~20 numpy calls."""
+        out = object.__new__(cls)
+        for name, value in (("omega_rad_s", omega_rad_s), ("phi", phi), ("q0", q0),
+                            ("qd0", qd0), ("rigid", rigid), ("zeta", zeta)):
+            object.__setattr__(out, name, value)
+        return out
+
     @property
     def n_modes(self) -> int:
         """Number of modes."""
