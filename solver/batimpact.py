@@ -21,7 +21,7 @@ from .batmodal import BatModal, bat_modal, swing_omega
 from .batresponse import bat_response, swing_target
 from .errors import ModelError
 from .grip import Grip
-from .pivotfilter import DEFAULT_CUTOFF_HZ, check_cutoff, lowpass_checked
+from .pivotfilter import DEFAULT_CUTOFF_HZ, check_cutoff, lowpass_peak
 
 GRIP_END_M = 0.250  # the fixture's two rubber grips hold the bat up to here (from the knob)
 # The bat's response (pivot reaction, stress) is followed this long from first contact: the
@@ -174,8 +174,8 @@ def bat_impact(
     i_peak = int(free[np.argmax(resp.peak_stress_Pa[free])])
     i_core = (i_peak if resp.peak_core_stress_Pa is resp.peak_stress_Pa
               else int(free[np.argmax(resp.peak_core_stress_Pa[free])]))
-    grid, filtered = lowpass_checked(t_all, resp.pivot_reaction_N, reaction_cutoff_hz,
-                                     RESPONSE_SAMPLE_S)
+    grid, filtered, filtered_max = lowpass_peak(t_all, resp.pivot_reaction_N,
+                                                reaction_cutoff_hz, RESPONSE_SAMPLE_S)
     ledger = run.ledger.as_dict()
     energy = {
         "kinetic_in_J": ledger["kinetic_in"],
@@ -206,7 +206,7 @@ def bat_impact(
         t_s=t_all,
         force_N=f_all,
         pivot_reaction_N=resp.pivot_reaction_N,
-        pivot_reaction_max_N=float(np.max(np.abs(resp.pivot_reaction_N))),
+        pivot_reaction_max_N=resp.pivot_reaction_max_N,
         x_m=resp.x_m,
         peak_stress_Pa=resp.peak_stress_Pa,
         peak_bending_stress_Pa=float(resp.peak_stress_Pa[i_peak]),
@@ -216,7 +216,7 @@ def bat_impact(
         steps=run.steps,
         n_elements=run.n_elements,
         pivot_reaction_filtered_N=np.interp(t_all, grid, filtered),
-        pivot_reaction_filtered_max_N=float(np.max(np.abs(filtered))),
+        pivot_reaction_filtered_max_N=filtered_max,
         reaction_cutoff_hz=float(reaction_cutoff_hz),
         peak_core_stress_Pa=resp.peak_core_stress_Pa,
         peak_core_bending_stress_Pa=float(resp.peak_core_stress_Pa[i_core]),

@@ -44,6 +44,7 @@ class BatResponse:
     # same as peak_stress_Pa for a bat without one)
     peak_core_stress_Pa: np.ndarray  # noqa: N815
     energy: dict[str, float]  # the response's ledger (J), see response_ledger
+    pivot_reaction_max_N: float  # noqa: N815 - max over time of |pivot_reaction_N|
 
 
 def moment_matrix(modal: BatModal) -> np.ndarray:
@@ -306,13 +307,13 @@ def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarra
         sleeved = modal.bat.sleeves != ()
         core = np.empty(len(modal.beam.x)) if sleeved else stress
         q_end, qd_end = np.empty(nm), np.empty(nm)
-        work, structural = pinned_response(
+        work, structural, reaction_max = pinned_response(
             target.omega_rad_s, target.zeta, target.phi, target.q0, target.qd0, t, force,
             maps.pivot_q, maps.pivot_qdd, maps.stress_t, maps.core_stress_t, sleeved,
             reaction, stress, core, q_end, qd_end)
         return BatResponse(t, reaction, modal.beam.x, stress, q_end, qd_end, core,
                            ledger_terms(at.energy_in, mode_energies(modal, q_end, qd_end),
-                                        work, 0.0, 0.0, structural))
+                                        work, 0.0, 0.0, structural), reaction_max)
     q = np.empty((nt, nm))
     qd = np.empty((nt, nm))
     _damped_history(maps.damped, target.phi, target.q0, target.qd0, t, force, q, qd)
@@ -320,7 +321,8 @@ def bat_response(modal: BatModal, omega1: float, t: np.ndarray, force: np.ndarra
     stress = _peak_abs(q, maps.stress_q)
     core = stress if modal.bat.sleeves == () else _peak_abs(q, maps.core_stress_q)
     return BatResponse(t, reaction, modal.beam.x, stress, q[-1].copy(), qd[-1].copy(), core,
-                       response_ledger(modal, target.phi, t, force, q, qd))
+                       response_ledger(modal, target.phi, t, force, q, qd),
+                       float(np.max(np.abs(reaction))))
 
 
 def _peak_abs(q: np.ndarray, per_q: np.ndarray) -> np.ndarray:

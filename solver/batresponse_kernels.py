@@ -73,7 +73,7 @@ def pinned_response(
     peak_core: np.ndarray,
     q_end: np.ndarray,
     qd_end: np.ndarray,
-) -> tuple[float, float]:
+) -> tuple[float, float, float]:
     """The pinned bat's response to force samples F (N) at times t (s), in one pass.
 
     Between samples the force is held at the mean of the two ends (midpoint rule), and
@@ -84,8 +84,9 @@ def pinned_response(
     and each node's outer-fibre stress (stress_t: (modes, nodes), Pa per q) into its
     running peak |sigma| (peak, (nodes,)), the core's too when with_core (core_t,
     peak_core). q_end, qd_end: the state at the last sample. Returns the ball's work on
-    the bat, -sum F dw with F held at each step's mean (J), and the energy the modal
-    damping 2 zeta omega (q')^2 dissipated, by the trapezoidal rule (J).
+    the bat, -sum F dw with F held at each step's mean (J), the energy the modal damping
+    2 zeta omega (q')^2 dissipated, by the trapezoidal rule (J), and the largest |reaction|
+    (N; NaN if a sample is, as np.max gives it).
     """
     nm = omega.shape[0]
     nt = t.shape[0]
@@ -116,6 +117,7 @@ def pinned_response(
         rate_prev += damp[k] * qd[k] * qd[k]
     work = 0.0
     structural = 0.0
+    r_peak = 0.0
     h_made = -1.0
     rows = 0
     for i in range(nt):
@@ -145,6 +147,9 @@ def pinned_response(
             qdd = (-stiff[k] * q[k] - damp[k] * qd[k]) - f * phi[k]
             r += q[k] * pivot_q[k] + qdd * pivot_qdd[k]
         reaction[i] = r
+        a = abs(r)
+        if (a > r_peak or a != a) and r_peak == r_peak:  # a NaN, once seen, stays
+            r_peak = a
         for k in range(nm):
             qb[rows, k] = q[k]
         rows += 1
@@ -157,4 +162,4 @@ def pinned_response(
     for k in range(nm):
         q_end[k] = q[k]
         qd_end[k] = qd[k]
-    return work, structural
+    return work, structural, r_peak

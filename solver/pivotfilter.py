@@ -37,21 +37,24 @@ def lowpass(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
             sample_s: float) -> tuple[np.ndarray, np.ndarray]:
     """(uniform times s, zero-phase Butterworth-filtered signal) of a sampled history."""
     check_cutoff(cutoff_hz, sample_s)
-    return lowpass_checked(t_s, signal, cutoff_hz, sample_s)
+    grid, filtered, _ = lowpass_peak(t_s, signal, cutoff_hz, sample_s)
+    return grid, filtered
 
 
-def lowpass_checked(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
-                    sample_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """lowpass for a cut-off already passed by check_cutoff (Hz; sample_s s)."""
+def lowpass_peak(t_s: np.ndarray, signal: np.ndarray, cutoff_hz: float,
+                 sample_s: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """lowpass's (times s, filtered signal) and the filtered signal's largest magnitude, for
+    a cut-off already passed by check_cutoff (Hz; sample_s s)."""
     grid = np.arange(t_s[0], t_s[-1] + 0.5 * sample_s, sample_s)
     uniform = np.interp(grid, t_s, signal)
     sos, zi, edge = _sections(float(cutoff_hz), float(sample_s))
     if uniform.shape[0] <= edge:
         raise ModelError(f"reaction history of {uniform.shape[0]} samples is too short to "
                          f"filter: need more than {edge}")
-    from .pivotfilter_kernels import sosfiltfilt  # numba: loaded only where a filter runs
+    from .pivotfilter_kernels import sosfiltfilt_peak  # numba: loaded only where a filter runs
 
-    return grid, sosfiltfilt(sos, zi, uniform, edge)
+    filtered, peak = sosfiltfilt_peak(sos, zi, uniform, edge)
+    return grid, filtered, peak
 
 
 @lru_cache(maxsize=16)

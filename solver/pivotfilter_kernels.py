@@ -23,6 +23,20 @@ def sosfiltfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray, edge: int) -> np
 
 
 @numba.njit(cache=True, nogil=True)
+def sosfiltfilt_peak(sos: np.ndarray, zi: np.ndarray, x: np.ndarray,
+                     edge: int) -> tuple[np.ndarray, float]:
+    """(sosfiltfilt(sos, zi, x, edge), the largest |value| of it; NaN if one is, as np.max
+    gives it): the filtered signal and its peak in one call."""
+    y = sosfiltfilt(sos, zi, x, edge)
+    peak = 0.0
+    for i in range(y.shape[0]):
+        a = abs(y[i])
+        if (a > peak or a != a) and peak == peak:  # a NaN, once seen, stays
+            peak = a
+    return y, peak
+
+
+@numba.njit(cache=True, nogil=True)
 def _sosfilt(sos: np.ndarray, zi: np.ndarray, x0: float, y: np.ndarray, direction: int) -> None:
     """Filter y in place, forward (direction 1) or backward (-1), from the state zi x0:
     scipy's direct form II transposed, section after section at each sample."""
