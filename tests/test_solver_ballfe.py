@@ -340,3 +340,21 @@ def test_gather_by_runs_is_the_indirect_gather() -> None:
         assert results[0][0] == results[1][0]
         assert np.array_equal(results[0][1], results[1][1])
         assert np.array_equal(results[0][2], results[1][2])
+
+
+def test_pulse_width_crossings_are_np_interps() -> None:
+    # The edge crossings are np.interp's arithmetic on two points, to the bit: random rising
+    # edges (below the level, then at or above it), the level exactly at the upper end too.
+    from solver.ballfe import _crossing
+
+    rng = np.random.default_rng(11)
+    for _ in range(2000):
+        f_below = float(rng.uniform(0.0, 1e3))
+        f_at = f_below + float(rng.uniform(1e-9, 1e3))
+        level = float(rng.choice([f_at, f_below + (f_at - f_below) * rng.uniform(1e-6, 1.0)]))
+        t_below = float(rng.uniform(0.0, 1e-3))
+        t_at = t_below + float(rng.uniform(1e-9, 1e-6))
+        if level <= f_below:
+            continue
+        expected = float(np.interp(level, [f_below, f_at], [t_below, t_at]))
+        assert _crossing(level, f_below, f_at, t_below, t_at) == expected

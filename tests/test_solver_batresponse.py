@@ -123,6 +123,8 @@ def test_fused_response_is_the_stored_history(name: str) -> None:
     assert np.array_equal(new.q_final, old["q"]) and np.array_equal(new.qd_final, old["qd"])
     scale = np.max(np.abs(old["reaction"]))
     assert np.max(np.abs(new.pivot_reaction_N - old["reaction"])) <= 1e-12 * scale
+    # The kernel's running peak is the history's maximum, exactly (no arithmetic in it).
+    assert new.pivot_reaction_max_N == np.max(np.abs(new.pivot_reaction_N))
     np.testing.assert_allclose(new.peak_stress_Pa, old["stress"], rtol=1e-12)
     core = old["core"] if bat.sleeves else old["stress"]
     np.testing.assert_allclose(new.peak_core_stress_Pa, core, rtol=1e-12)
@@ -144,8 +146,42 @@ def test_swing_target_is_the_models_target() -> None:
     omega1 = swing_omega(bat, 24.0)
     a, b = swing_target(modal, omega1), modal.target(omega1)
     for field in ("omega_rad_s", "phi", "q0", "qd0", "rigid", "zeta"):
-        assert np.array_equal(getattr(a, field), getattr(b, field)), field
-        assert not getattr(a, field).flags.writeable, field
+        x, y = getattr(a, field), getattr(b, field)
+        assert x.dtype == y.dtype and x.tobytes() == y.tobytes(), field
+        assert not x.flags.writeable and x.flags.c_contiguous, field
+    assert a.initial_energies == b.initial_energies
+
+
+def test_swings_are_kept_per_rate_by_their_bits() -> None:
+    # A repeated rate reuses its target; -0.0 is not 0.0 (its rate's sign would differ in
+    # the last place of a product); only SWINGS_KEPT rates stay, the oldest dropped first.
+    from solver.batresponse import SWINGS_KEPT, swing_target
+
+    modal = bat_modal(load_bat("ash"), 0.6321)
+    first = swing_target(modal, 30.0)
+    assert swing_target(modal, 30.0) is first
+    assert np.signbit(swing_target(modal, -0.0).qd0[0])
+    assert not np.signbit(swing_target(modal, 0.0).qd0[0])
+    for k in range(SWINGS_KEPT):
+        swing_target(modal, 31.0 + k)
+    assert swing_target(modal, 30.0) is not first
+    assert np.array_equal(swing_target(modal, 30.0).qd0, first.qd0)
+
+
+@pytest.mark.parametrize("rigid_first", [True, False])
+def test_mode_energies_are_the_masked_sums(rigid_first: bool) -> None:
+    # The view-sum path (one rigid mode, mode 0) and the masked path give the masked
+    # sums to the bit: the same values summed in the same order.
+    from solver.batresponse import mode_energies
+
+    modal = bat_modal(load_bat("aluminum"), 0.7123)
+    rng = np.random.default_rng(3)
+    q, qd = rng.standard_normal((2, len(modal.omega)))
+    e = 0.5 * qd**2 + 0.5 * (modal.omega * q) ** 2
+    rigid = modal.omega == 0.0
+    if not rigid_first:
+        modal.derived["rigid_first"] = False  # the general path on the same model
+    assert mode_energies(modal, q, qd) == (float(e[rigid].sum()), float(e[~rigid].sum()))
 
 
 @pytest.mark.parametrize("name", ["ash", "reinforced"])

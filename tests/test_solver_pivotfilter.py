@@ -38,3 +38,16 @@ def test_lowpass_keeps_the_slow_part_and_refuses_a_short_history() -> None:
     assert np.max(np.abs(y[inner] - np.sin(2 * np.pi * 20.0 * grid[inner]))) < 1e-4
     with pytest.raises(ModelError, match="too short"):
         lowpass(t[:9], np.zeros(9), 300.0, 5e-6)
+
+
+def test_filter_peak_is_the_filtered_maximum() -> None:
+    # The kernel's running peak is max |y| exactly, and a NaN propagates as np.max's does.
+    from solver.pivotfilter_kernels import sosfiltfilt_peak
+
+    sos, zi, edge = _sections(300.0, 5e-6)
+    x = 1e3 * np.random.default_rng(5).standard_normal(500)
+    y, peak = sosfiltfilt_peak(sos, zi, x, edge)
+    assert np.array_equal(y, sosfiltfilt(sos, zi, x, edge))
+    assert peak == np.max(np.abs(y))
+    x[250] = np.nan
+    assert np.isnan(sosfiltfilt_peak(sos, zi, x, edge)[1])

@@ -77,3 +77,6 @@ def test_with_rates_replaces_only_the_rates() -> None:
         base.with_rates(np.zeros(2))
     with pytest.raises(ModelError, match="non-finite"):
         base.with_rates(np.array([np.nan]))
+    # The start energies are each target's own, not carried over from the one it came from.
+    assert base.initial_energies == (0.0, 0.0)
+    assert moved.initial_energies == (4.5, 0.0)  # 1/2 (3 sqrt(kg) m/s)^2
