@@ -125,6 +125,22 @@ def check_impact_inputs(bat: Bat, location_m: float, swing_speed_m_s: float,
         )
 
 
+# The last model used, with what it was asked for: a session's shots at one location find
+# it by identity, without hashing the whole frozen Bat for bat_modal's cache (~10 us).
+_last: list = [None]
+
+
+def _modal(bat: Bat, location_m: float, n_modes: int, grip: Grip | None) -> BatModal:
+    """bat_modal(bat, location_m, n_modes=n_modes, grip=grip), the last one kept at hand."""
+    last = _last[0]
+    if (last is not None and last[0] is bat and last[1] == location_m and last[2] == n_modes
+            and last[3] is grip):
+        return last[4]
+    modal = bat_modal(bat, location_m, n_modes=n_modes, grip=grip)
+    _last[0] = (bat, float(location_m), int(n_modes), grip, modal)
+    return modal
+
+
 def _free_nodes(modal: BatModal) -> np.ndarray:
     """The beam's nodes outside the grips (x >= GRIP_END_M), found once per model."""
     free = modal.derived.get("free_nodes")
@@ -152,7 +168,7 @@ def bat_impact(
     """
     check_impact_inputs(bat, location_m, swing_speed_m_s, pitch_speed_m_s)
     check_cutoff(reaction_cutoff_hz, RESPONSE_SAMPLE_S)
-    modal = bat_modal(bat, location_m, n_modes=n_modes, grip=grip)
+    modal = _modal(bat, location_m, n_modes, grip)
     omega1 = swing_omega(bat, swing_speed_m_s)
     run = ballfe.impact(ball, pitch_speed_m_s, swing_target(modal, omega1), mesh=mesh,
                         options=options)
