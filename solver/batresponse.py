@@ -283,8 +283,10 @@ def swing(modal: BatModal, omega_rad_s: float) -> Swing:
         qd0[0] = omega_rad_s * np.sqrt(modal.moi_kgm2)  # as BatModal.target writes it
         target = rest.with_rates(qd0)
         out = Swing(target, mode_energies(modal, target.q0, target.qd0))
-        if len(kept) >= SWINGS_KEPT:
-            del kept[next(iter(kept))]  # the oldest
+        # The oldest go first; over a snapshot of the keys and without raising, so that
+        # threads sharing the model (the kernels release the GIL) cannot trip each other.
+        for old in list(kept)[:max(len(kept) - SWINGS_KEPT + 1, 0)]:
+            kept.pop(old, None)
         kept[key] = out
     return out
 
