@@ -26,7 +26,7 @@ from .batmodal import CACHE_SIZE, BatModal
 from .batresponse_kernels import complex_mode_history, pinned_response
 from .beam import uniform_beam
 from .errors import ModelError
-from .section import Layer, Section, layers, section
+from .section import Layer, Section, annulus, layers, section
 from .target import ModalTarget
 
 
@@ -86,14 +86,19 @@ def fibre_factor(bat: Bat, x: np.ndarray, layer: int = -1, sec: Section | None =
     position's from its own section alone."""
     sec = section(bat, x) if sec is None else sec
     stack = layers(bat, x) if stack is None else stack
+    return _fibre_of(stack, sec.EI, layer)
+
+
+def _fibre_of(stack: list[Layer], ei: np.ndarray, layer: int) -> np.ndarray:
+    """fibre_factor (1/m^3) from the layers and the bending stiffness EI (N m^2) there."""
     if layer != -1:
-        return stack[layer].E * stack[layer].r_outer / sec.EI
+        return stack[layer].E * stack[layer].r_outer / ei
     e, r = stack[0].E, stack[0].r_outer
     for outer in stack[1:]:
         present = outer.r_outer > outer.r_inner
         e = np.where(present, outer.E, e)
         r = np.where(present, outer.r_outer, r)
-    return e * r / sec.EI
+    return e * r / ei
 
 
 def _fibre_factors(bat: Bat, x: np.ndarray, n_elements: int) -> tuple[np.ndarray, np.ndarray]:
@@ -122,8 +127,12 @@ def _fibre_pair(bat: Bat, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(outermost layer's, core's) fibre_factor at x, the section and layers made once."""
     # Made once for both layers: a braided sleeve's moduli cost ~12 ms at the beam's nodes.
     stack = layers(bat, x)
-    sec = section(bat, x, stack=stack)
-    return fibre_factor(bat, x, sec=sec, stack=stack), fibre_factor(bat, x, 0, sec, stack)
+    # EI as section() sums it (the same products, added layer by layer in the same order
+    # onto zeros): the section's other properties are not needed here.
+    ei = np.zeros_like(x)
+    for lay in stack:
+        ei += lay.E * annulus(lay.r_outer, lay.r_inner)[1]
+    return _fibre_of(stack, ei, -1), _fibre_of(stack, ei, 0)
 
 
 @dataclass(frozen=True)

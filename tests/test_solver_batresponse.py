@@ -184,12 +184,13 @@ def test_mode_energies_are_the_masked_sums(rigid_first: bool) -> None:
     assert mode_energies(modal, q, qd) == (float(e[rigid].sum()), float(e[~rigid].sum()))
 
 
-@pytest.mark.parametrize("name", ["ash", "reinforced"])
+@pytest.mark.parametrize("name", ["ash", "reinforced", "reinforced-braided", "aluminum"])
 def test_stress_maps_fibre_factors_are_the_locations_own(name: str) -> None:
     """The response maps take the fibre factors at the uniform mesh's nodes from the bat's
     cache and compute only the location's node: the same, to the bit, as the factors made
     at every node of the location's mesh (the reinforced bat's sleeve gives the outermost
-    layer its own modulus and radius)."""
+    layer its own modulus and radius; the braided sleeve's vary along it; EI is summed as
+    section() sums it, without the section's other properties)."""
     from solver.batresponse import moment_matrix, outer_fibre_factor, response_maps
 
     modal = bat_modal(load_bat(name), 0.6123)
