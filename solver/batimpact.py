@@ -169,6 +169,7 @@ def bat_impact(
     check_impact_inputs(bat, location_m, swing_speed_m_s, pitch_speed_m_s)
     check_cutoff(reaction_cutoff_hz, RESPONSE_SAMPLE_S)
     modal = _modal(bat, location_m, n_modes, grip)
+    free = _free_nodes(modal)  # found before the FE run: afterwards the caches are cold
     omega1 = swing_omega(bat, swing_speed_m_s)
     run = ballfe.impact(ball, pitch_speed_m_s, swing_target(modal, omega1), mesh=mesh,
                         options=options)
@@ -187,7 +188,6 @@ def bat_impact(
     approach = pitch_speed_m_s + omega1 * r
     # Inside the grips the fixture, not the bat, takes the load (and the rigid pin of the
     # model overstates the knob's whip there): report the peak where the bat is free.
-    free = _free_nodes(modal)
     i_peak = int(peak_node(resp.peak_stress_Pa, free))
     i_core = (i_peak if resp.peak_core_stress_Pa is resp.peak_stress_Pa
               else int(peak_node(resp.peak_core_stress_Pa, free)))

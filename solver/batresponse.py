@@ -291,6 +291,7 @@ def swing(modal: BatModal, omega_rad_s: float) -> Swing:
         qd0 = np.zeros(rest.n_modes)
         qd0[0] = omega_rad_s * np.sqrt(modal.moi_kgm2)  # as BatModal.target writes it
         target = rest.with_rates(qd0)
+        target.initial_energies  # noqa: B018 - made now, before the FE run, caches warm
         out = Swing(target, mode_energies(modal, target.q0, target.qd0))
         # The oldest go first; over a snapshot of the keys and without raising, so that
         # threads sharing the model (the kernels release the GIL) cannot trip each other.
