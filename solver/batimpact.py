@@ -19,7 +19,6 @@ from .ball import Ball
 from .bat import Bat
 from .batmodal import BatModal, bat_modal, swing_omega
 from .batresponse import bat_response, swing_target
-from .batresponse_kernels import peak_node
 from .errors import ModelError
 from .grip import Grip
 from .pivotfilter import DEFAULT_CUTOFF_HZ, check_cutoff, lowpass_peak
@@ -188,9 +187,9 @@ def bat_impact(
     approach = pitch_speed_m_s + omega1 * r
     # Inside the grips the fixture, not the bat, takes the load (and the rigid pin of the
     # model overstates the knob's whip there): report the peak where the bat is free.
-    i_peak = int(peak_node(resp.peak_stress_Pa, free))
+    i_peak = int(free[np.argmax(resp.peak_stress_Pa[free])])
     i_core = (i_peak if resp.peak_core_stress_Pa is resp.peak_stress_Pa
-              else int(peak_node(resp.peak_core_stress_Pa, free)))
+              else int(free[np.argmax(resp.peak_core_stress_Pa[free])]))
     grid, filtered, filtered_max = lowpass_peak(t_all, resp.pivot_reaction_N,
                                                 reaction_cutoff_hz, RESPONSE_SAMPLE_S)
     ledger = run.ledger.as_dict()

@@ -163,17 +163,3 @@ def pinned_response(
         q_end[k] = q[k]
         qd_end[k] = qd[k]
     return work, structural, r_peak
-
-
-@numba.njit(cache=True, nogil=True)
-def peak_node(values: np.ndarray, nodes: np.ndarray) -> int:
-    """nodes[np.argmax(values[nodes])]: the node (of nodes, non-empty) with the largest
-    value, the first of equal ones, the first NaN if there is one (np.argmax's rule)."""
-    best = nodes[0]
-    for k in range(nodes.shape[0]):
-        v = values[nodes[k]]
-        if v != v:
-            return nodes[k]
-        if v > values[best]:
-            best = nodes[k]
-    return best

@@ -13,7 +13,7 @@ from scipy.special import spherical_jn
 from solver import ballfe_element as el
 from solver import ballfe_setup as setup
 from solver.ball import load_ball
-from solver.ballfe import FEOptions, hertz_contact, impact, pulse_width
+from solver.ballfe import FEOptions, hertz_contact, impact
 from solver.ballmesh import ball_mesh
 from solver.errors import ModelError, SolverError
 from solver.target import ModalTarget, free_mass, rigid_wall
@@ -342,41 +342,19 @@ def test_gather_by_runs_is_the_indirect_gather() -> None:
         assert np.array_equal(results[0][2], results[1][2])
 
 
-def test_pulse_width_is_the_numpy_arithmetic() -> None:
-    # The one-pass kernel against the numpy it replaced (max, the samples at or above the
-    # level, np.interp at both edges), to the bit: random crossings, the level exactly at
-    # a sample, pulses starting and ending above the level, and none.
-    from solver.ballfe_pulse import crossing
-
-    def reference(t: np.ndarray, f: np.ndarray, fraction: float) -> float:
-        peak = f.max() if f.size else 0.0
-        if f.size < 2 or peak <= 0.0:
-            return 0.0
-        level = fraction * peak
-        above = np.flatnonzero(f >= level)
-        i, j = int(above[0]), int(above[-1])
-        t_up, t_down = float(t[i]), float(t[j])
-        if i > 0:
-            t_up = float(np.interp(level, [f[i - 1], f[i]], [t[i - 1], t[i]]))
-        if j < f.size - 1:
-            t_down = float(np.interp(level, [f[j + 1], f[j]], [t[j + 1], t[j]]))
-        return float(t_down - t_up)
+def test_pulse_width_crossings_are_np_interps() -> None:
+    # The edge crossings are np.interp's arithmetic on two points, to the bit: random rising
+    # edges (below the level, then at or above it), the level exactly at the upper end too.
+    from solver.ballfe import _crossing
 
     rng = np.random.default_rng(11)
-    for k in range(300):
-        n = int(rng.integers(2, 60))
-        t = np.cumsum(rng.uniform(1e-7, 2e-6, n))
-        f = np.maximum(rng.normal(1.0, 1.0, n), 0.0) * 1e3
-        if k % 3 == 0:
-            f[int(rng.integers(n))] = 0.01 * f.max()  # the level exactly at a sample
-        assert pulse_width(t, f, 0.01) == reference(t, f, 0.01)
-    assert pulse_width(np.arange(3.0), np.zeros(3), 0.01) == 0.0
     for _ in range(2000):
         f_below = float(rng.uniform(0.0, 1e3))
         f_at = f_below + float(rng.uniform(1e-9, 1e3))
         level = float(rng.choice([f_at, f_below + (f_at - f_below) * rng.uniform(1e-6, 1.0)]))
         t_below = float(rng.uniform(0.0, 1e-3))
         t_at = t_below + float(rng.uniform(1e-9, 1e-6))
-        if level > f_below:
-            expected = float(np.interp(level, [f_below, f_at], [t_below, t_at]))
-            assert crossing(level, f_below, f_at, t_below, t_at) == expected
+        if level <= f_below:
+            continue
+        expected = float(np.interp(level, [f_below, f_at], [t_below, t_at]))
+        assert _crossing(level, f_below, f_at, t_below, t_at) == expected

@@ -201,17 +201,3 @@ def test_stress_maps_fibre_factors_are_the_locations_own(name: str) -> None:
     mom = moment_matrix(modal) @ full[: modal.beam.K.shape[0]]
     assert np.array_equal(maps.stress_q, mom * outer_fibre_factor(modal)[:, None])
     assert np.array_equal(maps.core_stress_q, mom * outer_fibre_factor(modal, 0)[:, None])
-
-
-def test_peak_node_is_argmax_over_the_nodes() -> None:
-    # np.argmax's rule over a subset of nodes: the first of equal maxima, the first NaN.
-    from solver.batresponse_kernels import peak_node
-
-    rng = np.random.default_rng(7)
-    for k in range(200):
-        values = rng.integers(0, 5, 30).astype(float)  # small integers: ties are common
-        if k % 4 == 0:
-            values[rng.integers(30, size=2)] = np.nan
-        nodes = np.flatnonzero(rng.random(30) < 0.6)
-        if len(nodes):
-            assert peak_node(values, nodes) == nodes[np.argmax(values[nodes])]
