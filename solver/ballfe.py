@@ -204,6 +204,7 @@ class _Prepared:
     slots: np.ndarray  # node_slots of the connectivity
     ref_chunked: np.ndarray  # chunked reference data
     state0: np.ndarray  # chunked element state of the unstrained ball
+    m_ball: float  # the ball's mass (kg) from the lumped nodal masses, 2 pi sum(mass)
     # Writable copies of the kernels' inputs that they only read, handed to run_impact and
     # stored_energy alone: the kernels were compiled for writable arrays (a read-only one
     # would compile them a second time), and one copy here saves nine an impact.
@@ -251,7 +252,8 @@ def _prepared(ball: Ball, mesh: str, opts: FEOptions, w0_m: float) -> _Prepared:
     inputs = _KernelInputs(par.copy(), mass.copy(), on_axis.copy(), ref.copy(), kpen.copy(),
                            conn.copy(), runs.copy(), slots.copy(), ref_chunked.copy())
     prep = _Prepared(grid, par, x, mass, on_axis, ref, dt0, kpen, conn, runs, slots,
-                     ref_chunked, el.chunked(np.hstack([cbar, hist])), inputs)
+                     ref_chunked, el.chunked(np.hstack([cbar, hist])),
+                     2.0 * math.pi * mass.sum(), inputs)
     for arr in (par, x, mass, on_axis, ref, kpen, prep.conn, prep.runs, prep.slots,
                 prep.ref_chunked, prep.state0):
         arr.setflags(write=False)
@@ -323,14 +325,18 @@ def impact(
         *bufs,
         info,
     )
-    _raise_on_failure(ball, speed, info)
+    if info[kn.I_STATUS] != 0.0:
+        _raise_on_failure(ball, speed, info)
 
     n = int(info[kn.I_SAMPLES])
     t_s, force, vel, surf = bufs[:, :n].copy()
-    mass = prep.mass
-    m_ball = 2.0 * math.pi * mass.sum()
+    mass, m_ball = prep.mass, prep.m_ball
     v_com = 2.0 * math.pi * float(mass @ v[:, 1]) / m_ball
-    hist = np.ascontiguousarray(el.unchunked(state, ne, el.N_STATE)[:, 4:])
+    # The Maxwell arms' history (the state's last four of N_STATE columns), unchunked in one
+    # copy: (chunk, column, element) -> (element, column).
+    nc = state.shape[0]
+    hist = np.ascontiguousarray(state.reshape(nc, el.N_STATE, el.CHUNK)[:, 4:, :]
+                                .transpose(0, 2, 1).reshape(nc * el.CHUNK, -1)[:ne])
     strain = 2.0 * math.pi * el.stored_energy(x, grid.elements, inputs.ref, hist, inputs.par)
     return ImpactResult(
         t_s=t_s,
@@ -343,7 +349,7 @@ def impact(
         pulse_width_s=pulse_width(t_s, force, 0.01),
         q_final=q,
         qd_final=qd,
-        ledger=_ledger(ball, speed, target, mass, v, strain, q, qd, info),
+        ledger=_ledger(ball, speed, target, mass, m_ball, v_com, v, strain, q, qd, info),
         steps=int(info[kn.I_STEPS]),
         n_elements=grid.n_elements,
         dt_s=prep.dt0,
@@ -358,16 +364,26 @@ def pulse_width(t_s: np.ndarray, force_N: np.ndarray, fraction: float) -> float:
     peak = force_N.max() if force_N.size else 0.0
     if force_N.size < 2 or peak <= 0.0:
         return 0.0
-    level = fraction * peak
+    level = float(fraction * peak)
     above = np.flatnonzero(force_N >= level)
     i, j = int(above[0]), int(above[-1])
     t_up, t_down = float(t_s[i]), float(t_s[j])
     if i > 0:
-        t_up = float(np.interp(level, [force_N[i - 1], force_N[i]], [t_s[i - 1], t_s[i]]))
+        t_up = _crossing(level, float(force_N[i - 1]), float(force_N[i]), float(t_s[i - 1]), t_up)
     if j < force_N.size - 1:
-        # interp wants increasing abscissae: read the falling edge backwards.
-        t_down = float(np.interp(level, [force_N[j + 1], force_N[j]], [t_s[j + 1], t_s[j]]))
+        # Read the falling edge backwards, so that the force rises along it too.
+        t_down = _crossing(level, float(force_N[j + 1]), float(force_N[j]), float(t_s[j + 1]),
+                           t_down)
     return float(t_down - t_up)
+
+
+def _crossing(level: float, f_below: float, f_at: float, t_below: float, t_at: float) -> float:
+    """Time (s) where the force, linear from f_below < level at t_below to f_at >= level at
+    t_at, reaches level: np.interp(level, [f_below, f_at], [t_below, t_at])'s arithmetic
+    (its slope, then one product and one sum), without building its two arrays."""
+    if level == f_at:
+        return t_at
+    return (t_at - t_below) / (f_at - f_below) * (level - f_below) + t_below
 
 
 def _ledger(
@@ -375,17 +391,18 @@ def _ledger(
     speed: float,
     target: ModalTarget,
     mass: np.ndarray,
+    m_ball: float,
+    v_com: float,
     v: np.ndarray,
     strain_j: float,
     q: np.ndarray,
     qd: np.ndarray,
     info: np.ndarray,
 ) -> EnergyLedger:
-    """The energy ledger from the end state (v^n per radian masses, target modes)."""
-    m_ball = 2.0 * math.pi * mass.sum()
-    v_com = 2.0 * math.pi * float(mass @ v[:, 1]) / m_ball
+    """The energy ledger from the end state (v^n per radian masses, ball mass m_ball kg and
+    centre-of-mass velocity v_com m/s, target modes)."""
     kinetic = math.pi * float(mass @ (v**2).sum(axis=1))
-    rigid_in, vib_in = target.energies(target.q0, target.qd0)
+    rigid_in, vib_in = target.initial_energies
     rigid_out, vib_out = target.energies(q, qd)
     return EnergyLedger(
         kinetic_in=0.5 * ball.mass_kg * speed**2 + rigid_in + vib_in,
