@@ -21,11 +21,17 @@ from solver.inertia import mass_properties
 from ..config.devices import CurtainSpec, GateSpec
 from ..config.machine import MachineConfig
 from ..config.pitch import RPM
+from . import drive_kernel as dk
+from . import pitcher_kernel as pk
 from .drive import Drive, DriveChunk
 from .flight import Trajectory, fly
 from .pitcher import Pitcher, PitcherChunk
 from .plant_kernel import advance_quiet
 from .positioner import Positioner
+
+# Quiet advances whose traces one allocation holds (Plant._trace_room): ~140 kB for 16
+# advances of 50 sub-steps, under malloc's threshold for mapping fresh pages each time.
+TRACE_ROOM_ADVANCES = 16
 
 
 @dataclass
@@ -90,6 +96,9 @@ class Plant:
                   for p in (d.distance_m - r, d.distance_m + r)]
         planes += [d.distance_m for d in machine.devices if isinstance(d, CurtainSpec)]
         self._watched = (min(planes), max(planes)) if planes else None
+        self._room = (np.empty(0, np.int64), np.empty((0, dk.N_TRACE)),
+                      np.empty((0, pk.N_TRACE)))  # times, drive and wheel rows
+        self._room_at = 0  # the first row of the room not handed out
 
     @property
     def safety_ok(self) -> bool:
@@ -158,10 +167,11 @@ class Plant:
         d, w, dt_ns = self.drive, self.pitcher, self.dt_ns
         onto, contact = d.stop_scratch(n), d._contact
         w1, w2 = w.w_set
-        d.spool, n_far, n_home, far, home, times, rows, wrows = advance_quiet(
+        times, rows, wrows = self._trace_room(n)
+        d.spool, n_far, n_home, far, home = advance_quiet(
             d.y, d.p, d._dt_s, d.spool, d.target, d._rate, d.p_set, self._stroke_m,
             contact["far"], contact["home"], onto, w.y, w.p, w1, w2, w.enable, self.t_ns,
-            dt_ns, n)
+            dt_ns, times, rows, wrows)
         if far is not contact["far"] or home is not contact["home"]:
             contact["far"], contact["home"] = far, home
         d.t_ns += n * dt_ns
@@ -170,6 +180,21 @@ class Plant:
         if n_far + n_home:
             d.stop_faults(drive, onto, n_far, n_home)
         return drive, PitcherChunk(times, wrows)
+
+    def _trace_room(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Arrays for the times and traces of an advance of n sub-steps, never handed out
+        before: the next rows of blocks made for TRACE_ROOM_ADVANCES advances at a time (a
+        chunk's arrays keep their block alive while the chunk lives; no chunk's change)."""
+        at = self._room_at
+        times, rows, wrows = self._room
+        if at + n > times.shape[0]:
+            size = TRACE_ROOM_ADVANCES * n
+            times, rows, wrows = self._room = (np.empty(size, np.int64),
+                                               np.empty((size, dk.N_TRACE)),
+                                               np.empty((size, pk.N_TRACE)))
+            at = 0
+        self._room_at = at + n
+        return times[at:at + n], rows[at:at + n], wrows[at:at + n]
 
     def apply_impact(self, t_ns: int, dt_ns: int, torque_nm: np.ndarray,
                      hit_velocity_mps: np.ndarray | None) -> Flight | None:

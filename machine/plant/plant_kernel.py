@@ -21,21 +21,21 @@ from . import pitcher_kernel as pk
 def advance_quiet(y: np.ndarray, p: np.ndarray, dt: float, spool: float, target: float,
                   rate: float, p_set: float, stroke: float, far: bool, home: bool,
                   onto: np.ndarray, wy: np.ndarray, wp: np.ndarray, w1_set: float,
-                  w2_set: float, enable: bool, t0_ns: int, dt_ns: int, n: int
-                  ) -> tuple[float, int, int, bool, bool, np.ndarray, np.ndarray, np.ndarray]:
-    """drive_kernel.advance over n sub-steps of dt (s, dt_ns ns) without external torque,
-    then drive_kernel.stop_arrivals of its trace (stroke m, far/home contacts before,
-    arrivals into onto), then pitcher_kernel.advance of the wheels (state wy, parameters
-    wp, no ball) over as many sub-steps. Returns the final spool position, what
-    stop_arrivals returns (n_far, n_home, far, home), the sub-steps' end times (ns after
-    t0_ns, int64) and the drive's and the wheels' traces: made here, a numpy call each
-    fewer a millisecond than made by the caller."""
-    times = np.empty(n, dtype=np.int64)
+                  w2_set: float, enable: bool, t0_ns: int, dt_ns: int, times: np.ndarray,
+                  rows: np.ndarray, wrows: np.ndarray) -> tuple[float, int, int, bool, bool]:
+    """drive_kernel.advance over n = len(times) sub-steps of dt (s, dt_ns ns) without
+    external torque, then drive_kernel.stop_arrivals of its trace (stroke m, far/home
+    contacts before, arrivals into onto), then pitcher_kernel.advance of the wheels (state
+    wy, parameters wp, no ball) over as many sub-steps. Writes the sub-steps' end times (ns
+    after t0_ns) into times (n,) int64 and the drive's and the wheels' traces into rows
+    (n, drive_kernel.N_TRACE) and wrows (n, pitcher_kernel.N_TRACE), every entry; returns
+    the final spool position and what stop_arrivals returns (n_far, n_home, far, home).
+    The caller hands in the arrays: three arrays made and returned here cost ~2 us a
+    call, more than the Python that makes room for them (Plant._trace_room)."""
+    n = times.shape[0]
     for i in range(n):
         times[i] = t0_ns + (i + 1) * dt_ns  # substeps.step_offsets, added to t0_ns
-    rows = np.empty((n, dk.N_TRACE))
-    wrows = np.empty((n, pk.N_TRACE))
     s = dk.advance(y, p, dt, spool, target, rate, np.zeros(n), p_set, rows)
     n_far, n_home, far, home = dk.stop_arrivals(rows, stroke, far, home, onto)
     pk.advance(wy, wp, dt, n, w1_set, w2_set, enable, False, wrows)
-    return s, n_far, n_home, far, home, times, rows, wrows
+    return s, n_far, n_home, far, home
