@@ -190,6 +190,8 @@ def main(argv: list[str]) -> None:
         print("  real-time factor per round, before: " + ", ".join(f"{r['rtf']:.2f}" for r in olds)
               + "; after: " + ", ".join(f"{r['rtf']:.2f}" for r in news))
     last = news[-1]
+    if "codec_us" not in last:  # BATRIG_BENCH_PAIRS > 1: today's runs are children too
+        return
     codec_s = last["codec_us"] * 1e-6 * last["frames"]
     print(f"  frame codec today (measured apart on the log's frames: one encode and two "
           f"decodes, the PLC's and the log's, a frame): {last['codec_us']:.2f} us a frame, "
