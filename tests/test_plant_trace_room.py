@@ -1,11 +1,16 @@
-"""The quiet plant's traces written into room handed out by the plant: every chunk its own."""
+"""The quiet plant's chunks: traces written into room the plant hands out (every chunk its
+own), the chunks made without their frozen __init__ (the same objects)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pytest
 
 from machine.config.machine import load_machine
-from machine.plant.plant import TRACE_ROOM_ADVANCES, Plant
+from machine.plant.drive import DriveChunk
+from machine.plant.plant import TRACE_ROOM_ADVANCES, Plant, PlantChunk, frozen
 from solver.bat import load_bat
 
 
@@ -37,3 +42,19 @@ def test_quiet_chunks_keep_their_own_traces_as_the_parts_make_them() -> None:
         assert np.array_equal(c.drive.t_ns, drive.t_ns)
         assert np.array_equal(c.drive.rows, drive.rows)
         assert np.array_equal(c.pitcher.rows, wheels.rows)
+
+
+def test_frozen_gives_what_the_dataclass_init_gives() -> None:
+    plant = _plant()
+    chunk = plant.advance_to(1_000_000)
+    for made in (chunk, chunk.drive, chunk.pitcher):
+        cls = type(made)
+        again = cls(*(getattr(made, f.name) for f in dataclasses.fields(cls)))
+        assert vars(made).keys() == vars(again).keys()  # every field, in the same order
+        assert all(vars(made)[k] is vars(again)[k] for k in vars(made))
+        with pytest.raises(dataclasses.FrozenInstanceError):  # frozen still
+            made.t_ns = 0  # type: ignore[misc]
+    d = frozen(DriveChunk, t_ns=chunk.drive.t_ns, rows=chunk.drive.rows)
+    assert type(d) is DriveChunk and d.col(0) is not None
+    assert frozen(PlantChunk, t0_ns=0, t1_ns=0, drive=d, pitcher=chunk.pitcher,
+                  new_flights=()) == PlantChunk(0, 0, d, chunk.pitcher)

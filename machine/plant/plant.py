@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -32,6 +33,19 @@ from .positioner import Positioner
 # Quiet advances whose traces one allocation holds (Plant._trace_room): ~140 kB for 16
 # advances of 50 sub-steps, under malloc's threshold for mapping fresh pages each time.
 TRACE_ROOM_ADVANCES = 16
+
+_T = TypeVar("_T")
+_new = object.__new__
+
+
+def frozen(cls: type[_T], **fields: Any) -> _T:
+    """cls(**fields) of a frozen dataclass, every field given (none computed after): the
+    fields put in its __dict__ at once, as its __init__ leaves them, without the
+    object.__setattr__ a field its generated __init__ calls (~1 us for two fields: the
+    plant makes three such chunks a millisecond)."""
+    obj = _new(cls)
+    obj.__dict__.update(fields)
+    return obj
 
 
 @dataclass
@@ -159,7 +173,8 @@ class Plant:
             new += self._hit_flights
             self._hit_flights = []
         self.t_ns = t1
-        return PlantChunk(t0, t1, drive, pitch, tuple(new))
+        return frozen(PlantChunk, t0_ns=t0, t1_ns=t1, drive=drive, pitcher=pitch,
+                      new_flights=tuple(new))
 
     def _advance_quiet(self, n: int) -> tuple[DriveChunk, PitcherChunk]:
         """Drive.advance_to and Pitcher.advance_to of n sub-steps when both are quiet, in one
@@ -176,10 +191,10 @@ class Plant:
             contact["far"], contact["home"] = far, home
         d.t_ns += n * dt_ns
         w.t_ns += n * dt_ns
-        drive = DriveChunk(times, rows)  # the chunks share the times, as the parts' do
+        drive = frozen(DriveChunk, t_ns=times, rows=rows)  # both share the times, as the parts'
         if n_far + n_home:
             d.stop_faults(drive, onto, n_far, n_home)
-        return drive, PitcherChunk(times, wrows)
+        return drive, frozen(PitcherChunk, t_ns=times, rows=wrows)
 
     def _trace_room(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Arrays for the times and traces of an advance of n sub-steps, never handed out
