@@ -397,3 +397,20 @@ def test_biquad_kernel_is_lfilter() -> None:
     y, z = np.empty_like(x), zi.copy()
     biquad(b, a, x, z, y)
     assert np.allclose(y, y_ref, atol=1e-12) and np.allclose(z, z_ref, atol=1e-12)
+
+
+def test_one_point_interp_is_numpys_on_the_valves_trace() -> None:
+    # The valve's status reads the spool at its sample time with sampling_kernel.interp_at
+    # on the drive trace as it comes (int64 sub-step times, a strided column): np.interp's
+    # numbers to the bit, times of a long session too (every time below 2**53 ns is exact
+    # in float64, as np.interp converts them)
+    from machine.devices.sampling_kernel import interp_at
+
+    rng = np.random.default_rng(0)
+    rows = rng.standard_normal((50, k.N_TRACE))
+    for start in (0, 10**12, 3 * 10**15):
+        t = start + 20_000 * np.arange(1, 51, dtype=np.int64)
+        xs = rng.integers(t[0] - 30_000, t[-1] + 30_000, 500).tolist() + t.tolist()
+        for x in xs:
+            assert interp_at(float(x), t, rows[:, k.C_SPOOL]) == float(
+                np.interp(x, t, rows[:, k.C_SPOOL]))

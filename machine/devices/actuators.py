@@ -20,6 +20,7 @@ from ..config.pitch import RPM
 from ..plant import drive_kernel as k
 from ..plant.plant import Plant, PlantChunk
 from .base import INSPECT_LAST, Device, act_time_ns
+from .sampling_kernel import interp_at
 
 POSITIONS = fieldbus.names("ValveCmd", "Position")  # by raw value: centre, extend, retract
 _COMMANDED = fieldbus.choices("ValveStatus", "Commanded")
@@ -88,7 +89,8 @@ class ValveNode(Device):
             return  # no status due (at 50 Hz, most chunks)
         t, spool = chunk.drive.t_ns, chunk.drive.col(k.C_SPOOL)
         while self._next <= chunk.t1_ns and t.size:
-            self._status(self._next + STATUS_LATENCY_NS, float(np.interp(self._next, t, spool)))
+            # np.interp's arithmetic for one point, without its ~3 us of array set-up
+            self._status(self._next + STATUS_LATENCY_NS, interp_at(float(self._next), t, spool))
             self._next += self.period_ns
 
     def _rates(self) -> dict[str, float]:
