@@ -131,10 +131,12 @@ class SensorBank:
         self._min_period = int(self.clock[:, sk.CL_PERIOD].min())
         self._out: np.ndarray = np.empty((self.chan.shape[0], 0))
         self._build_frames()
-        self.counts_now: list[int] = []  # this chunk's samples per sensor
         # what the kernel reports back (sample_chunk: the per-sensor blocks, the earliest
-        # next sample, the furthest cursor, the frames made), read in one tolist()
+        # next sample, the furthest cursor, the frames made), read in one tolist(): sensor
+        # i's samples this chunk at report[i], its frames made here at report[S + i], its
+        # next Seq after them at report[2 S + i], its first sample time at report[3 S + i]
         self._report = np.zeros(sk.N_REPORT * len(self.sensors) + 3, dtype=np.int64)
+        self.report: list[int] = [0] * (sk.N_REPORT * len(self.sensors))
         self._min_next, self._max_cursor = 0, 0
         self._max_channels = int(self.clock[:, sk.CL_CHANNELS].max())
         self._ready = True
@@ -167,8 +169,6 @@ class SensorBank:
         per = max([sen.per_frame for sen in self.sensors if sen.framed], default=1)
         self.held = np.zeros((self.chan.shape[0], per))  # samples short of a frame
         self._frames_room(0)
-        self.frames_now: list[int] = []  # this chunk's frames per sensor (framed here)
-        self.seqs: list[int] = []  # each sensor's next Seq after them
 
     def _frames_room(self, most: int) -> None:
         """Room for `most` frames of each sensor: their words and ready times (ns)."""
@@ -214,12 +214,8 @@ class SensorBank:
                               self.ready, self._flat)
         if err:  # as the encoder raises (a value within its DBC range never does this)
             raise OverflowError(f"{self.plan_names[err - 1]}: raw value out of its bits")
-        report, n = self._report.tolist(), len(self.sensors)
-        self.counts_now = report[:n]
-        self.frames_now = report[n:2 * n]
-        self.seqs = report[2 * n:3 * n]
-        self.firsts = report[3 * n:4 * n]
-        self._min_next, self._max_cursor, rows = report[4 * n:]
+        self.report = report = self._report.tolist()  # the blocks read by offset, not cut
+        self._min_next, self._max_cursor, rows = report[sk.N_REPORT * len(self.sensors):]
         if rows:
             self._send_framed(rows)
 
@@ -234,14 +230,15 @@ class SensorBank:
         # FL_READY order (0, 1, 2), cheaper in this loop than indexing by name. Read through
         # the uint64 view (a frame word needs all 64 bits): ready times are never negative.
         flat = self.flat[:rows].tolist()
-        nows, seqs, sensors = self.frames_now, self.seqs, self.sensors
+        report, sensors = self.report, self.sensors
+        n = len(sensors)
         push, frame = heapq.heappush, data_frame
         start = 0
         while start < rows:
             i = flat[start][0]
-            stop = start + nows[i]
+            stop = start + report[n + i]  # its frames made in this chunk
             sen = sensors[i]
-            sen._codec.seq = seqs[i]  # the kernel counted the frames on
+            sen._codec.seq = report[2 * n + i]  # the kernel counted the frames on
             box, index, count = sen._outbox, sen._index, sen._count
             fid, dlc, bit_ns = sen._frame_format
             for _, word, t in flat[start:stop] if start or stop < rows else flat:
@@ -304,11 +301,11 @@ class SampledSensor(Device):
             bank.run(chunk)  # which queues the frames of every sensor framed in its kernel
         if self.framed:
             return
-        m = bank.counts_now[self._index]
+        m = bank.report[self._index]  # its samples in this chunk
         if m == 0:
             return
         vals = bank.out[self.rows[0]:self.rows[1], :m]  # with their noise
-        nxt = bank.firsts[self._index]
+        nxt = bank.report[3 * len(bank.sensors) + self._index]  # the first one's time
         # every per_frame samples make a frame, stamped with its newest (sample j of these)
         held = len(self._buf)
         samples = self._buf + vals.T.tolist()

@@ -56,7 +56,7 @@ class SwitchTerminal(Device):
         if t.size:
             # Most chunks move the bat across no flag edge (at rest, most of a shot): the
             # trace is searched only for switches whose edge lies within its range.
-            lo, hi = value_range(chunk.drive.rows, k.C_TH)
+            lo, hi, last = value_range(chunk.drive.rows, k.C_TH)
             q_ge, q_gt, q_le, q_lt = self._quiet
             if lo >= q_ge and lo > q_gt and hi <= q_le and hi < q_lt:
                 near = []  # inside the quiet box: no switch's edge is in reach (NaN fails)
@@ -73,7 +73,7 @@ class SwitchTerminal(Device):
                 th = np.concatenate(([self._th_prev], chunk.drive.col(k.C_TH)))
                 for s in near:
                     self._edges(s, tt, th)
-            self._t_prev, self._th_prev = int(t[-1]), float(chunk.drive.rows[-1, k.C_TH])
+            self._t_prev, self._th_prev = int(t[-1]), last
             if near or lo < q_ge or lo <= q_gt or hi > q_le or hi >= q_lt:
                 self._quiet = self._quiet_box(self._th_prev)
         if self._pending:  # an edge switching (a few a swing)
