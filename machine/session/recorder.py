@@ -125,11 +125,12 @@ class SessionRecorder:
         if batch is not None and n >= BATCH_MIN:
             times, msgs, senders = zip(*run, strict=True)  # a pass a column, not a genexpr
             payloads = [m.data for m in msgs]
-            lengths = [len(d) for d in payloads]
+            lengths = list(map(len, payloads))
             if max(lengths) <= DLC_MAX and not any([m.is_extended_id for m in msgs]):
+                # a payload padded as it is (bytes or bytearray: both ljust, join takes both)
                 batch(np.array(times, np.int64),
                       np.array([m.arbitration_id for m in msgs], np.uint32),
-                      np.frombuffer(b"".join([bytes(d).ljust(DLC_MAX, b"\0") for d in payloads]),
+                      np.frombuffer(b"".join([d.ljust(DLC_MAX, b"\0") for d in payloads]),
                                     np.uint8).reshape(n, DLC_MAX),
                       np.array(lengths, np.uint8), list(senders))
                 return
