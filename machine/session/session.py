@@ -214,30 +214,28 @@ class Session:
             while b.recv(timeout=0.0) is not None:
                 pass
         w5 = time.perf_counter()
-        log_s = self._log_until(t)
-        if self.after_step:
-            l0 = time.perf_counter()
-            for hook in self.after_step:
-                hook(t)
-            log_s += time.perf_counter() - l0
+        if self.on_frame is not None:
+            self._log_until(t)
+        for hook in self.after_step:
+            hook(t)
+        w6 = time.perf_counter()
         tm = self.timers
         tm.plant += w2 - w0 - solver_s
         tm.solver += solver_s
         tm.bus += (w3 - w2) + (w5 - w4)
         tm.plc += w4 - w3
-        tm.log += log_s
+        tm.log += w6 - w5
         self.t_ns = t
 
-    def _log_until(self, t_ns: int) -> float:
-        """Hand the log every frame stamped up to t_ns, in time order; wall time (s)."""
+    def _log_until(self, t_ns: int) -> None:
+        """Hand the log every frame stamped up to t_ns, in time order."""
         if self.on_frame is None:
-            return 0.0
+            return
         # Frames reach the tap in send order; a frame stamped when it has crossed the bus
         # can be sent before one of the devices' earlier frames. The log gets bus order.
-        l0 = time.perf_counter()
         pending, on_frame = self._pending, self.on_frame
         if not pending:
-            return time.perf_counter() - l0
+            return
         # all of them, most steps: every frame a step brings is stamped by its end
         k = len(pending) if pending[-1][0] <= t_ns else bisect.bisect_right(
             pending, t_ns, key=_time)
@@ -248,7 +246,7 @@ class Session:
                 else:
                     batch, self._pending = pending[:k], pending[k:]
                 self.on_frames(batch)
-            return time.perf_counter() - l0
+            return
         i = 0
         try:
             while i < k:  # each frame handed over once, even if the log is interrupted
@@ -257,7 +255,6 @@ class Session:
                 on_frame(t, msg, sender)
         finally:
             del pending[:i]
-        return time.perf_counter() - l0
 
     def run_until(self, done: Callable[[], bool], timeout_ns: int) -> bool:
         """Step until done() or timeout_ns of simulated time; True if done."""
