@@ -53,6 +53,7 @@ class ScanStats:
 
     scans: int = 0
     overruns: int = 0  # scans that finished after their deadline
+    skipped: int = 0  # cycles left out after overruns (not caught up), within the run
     watchdog_trips: int = 0  # scans longer than the watchdog (the program faults on them)
     durations: Histogram = field(default_factory=Histogram)
     lateness: Histogram = field(default_factory=Histogram)  # start time - deadline
@@ -65,6 +66,7 @@ class ScanStats:
     def summary(self) -> dict[str, Any]:
         """Scan time and jitter (ms: p50, p99, max, mean), overruns, GC, watchdog, policy."""
         out: dict[str, Any] = {"scans": self.scans, "overruns": self.overruns,
+                               "skipped": self.skipped,
                                "watchdog_trips": self.watchdog_trips,
                                "watchdog_ms": self.watchdog_ns / MS_NS}
         if self.durations.count:
@@ -248,8 +250,11 @@ class ScanRuntime:
                 if done - now > self.watchdog_ns:
                     stats.watchdog_trips += 1
                     self.image.overruns += 1  # the watchdog: the program faults next scan
-                # Skip the missed cycles rather than bursting to catch up.
+                # Skip the missed cycles rather than bursting to catch up; those before
+                # the run's end are counted, so scans + skipped is every cycle of the run.
                 missed = (done - deadline) // self.scan_ns + 1
+                stats.skipped += missed if end is None else max(
+                    0, min(missed, -(-(end - deadline) // self.scan_ns)))
                 deadline += missed * self.scan_ns
             collector.collect_in_slack(deadline - time.monotonic_ns())
             wait = deadline - time.monotonic_ns()

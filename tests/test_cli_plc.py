@@ -13,8 +13,9 @@ def test_plc_runs_free_on_a_virtual_bus(capsys, tmp_path) -> None:
     assert code == 0, err
     data = run_json(capsys, "plc", "--interface", "virtual", "--channel",
                     f"cli-{uuid.uuid4()}", "--config", str(cfg), "--duration", "0.3")
-    # 1 ms scans with absolute deadlines for 0.3 s: 300 scans, fewer only if some overran.
-    assert 200 <= data["scans"] + data["overruns"] <= 301
+    # 1 ms cycles with absolute deadlines for 0.3 s (those at 1 ... 299 ms): each scanned or,
+    # after an overrun on a loaded machine, skipped and counted.
+    assert data["scans"] + data["skipped"] == len(range(1, 300))
     assert data["state"] == "STOPPED" and data["bad_frames"] == 0
 
 

@@ -99,13 +99,17 @@ def test_bad_frames_are_counted_not_fatal(buses) -> None:
 
 
 def test_realtime_keeps_its_period(buses) -> None:
-    # 200 scans of 1 ms with absolute deadlines: the run takes 0.2 s, not more; the scan
-    # count is exact (no drift) and the statistics are reported.
+    # 1 ms cycles with absolute deadlines for 0.2 s: the cycles at 1 ... 199 ms, each either
+    # scanned or, after an overrun on a loaded machine, skipped and counted; never caught up
+    # in a burst, and none lost to drift (a loop that slept a period after each scan would
+    # fall short of the count by its scans' durations).
     plc_bus, _ = buses
     rt = ScanRuntime(plc_bus, Echo(), scan_ns=MS_NS)
     stats = rt.run_realtime(duration_s=0.2)
     summary = stats.summary()
-    assert 150 <= summary["scans"] + summary["overruns"] <= 201
+    cycles = len(range(MS_NS, 200 * MS_NS, MS_NS))
+    assert summary["scans"] + summary["skipped"] == cycles
+    assert summary["skipped"] == 0 or summary["overruns"] >= 1
     assert summary["scan_median_ms"] < 1.0
 
 
