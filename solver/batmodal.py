@@ -18,11 +18,11 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
-from .bandeig import band_eigenpairs, band_product, lowest_eigenpairs, sub_band
+from .bandeig import band_eigenpairs, band_product, lowest_eigenpairs
 from .bat import Bat
-from .beam import BeamModel, assemble, node_positions, uniform_beam
+from .beam import BeamModel, location_beam
 from .grip import Grip
-from .hoop import HoopMode, hoop_mode
+from .hoop import HoopMode, Ring, barrel_ring, ring_at
 from .shell import BarrelShell, Cylinder, barrel_cylinder, barrel_span, shell_modes
 from .target import ModalTarget
 
@@ -169,15 +169,13 @@ def bat_modal(bat: Bat, location_m: float, n_modes: int = 60, n_elements: int = 
 def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
                grip: Grip | None = None) -> BatModal:
     """bat_modal's model, built (the cache's miss path)."""
-    x = node_positions(bat, n_elements, extra=(location_m,))
-    beam = assemble(bat, x, base=uniform_beam(bat, n_elements))
+    beam = location_beam(bat, n_elements, location_m)
+    x = beam.x
     ndof = 2 * len(x)
     node = int(np.argmin(np.abs(x - location_m)))
     pivot_dof = 2 * int(np.argmin(np.abs(x - bat.pivot_m)))
     if bat.hollow and bat.barrel_model == "ring":
-        xs = np.linspace(0.0, bat.length_m, 861)
-        hoop = hoop_mode(location_m, xs, bat.diameter(xs), bat.wall(xs), bat.material.E1,
-                         bat.material.density)
+        hoop = ring_at(location_m, _ring(bat))
         if hoop is not None:  # None: off the barrel, the beam alone
             return _with_hoop(bat, location_m, beam, hoop, node, pivot_dof, n_modes,
                               n_elements, grip)
@@ -186,20 +184,20 @@ def _bat_modal(bat: Bat, location_m: float, n_modes: int, n_elements: int,
     # Solved on the beam's bands; the shell's DOFs (after the beam's) are coupled to nothing
     # in K and M, each its own eigenpair (solved apart). K and M over all DOFs are made
     # only if asked for (BatModal.K_full).
-    kband, mband = beam.k_band, beam.m_band
     beam_free = _free_dofs(ndof, pivot_dof, grip)
     if grip is not None:
-        kband = kband.copy()
+        kband, mband = beam.k_band.copy(), beam.m_band.copy()
         kband[pivot_dof, 0] += grip.stiffness_N_m
+    else:
+        kband, mband = _pinned(beam.k_band, pivot_dof), _pinned(beam.m_band, pivot_dof)
     free = np.concatenate([beam_free, ndof + np.arange(n_shell)])
     # The shell's relative coordinates stay 0 in the rigid rotation.
     rigid_beam = _rigid_rotation(x, bat.pivot_m)
-    moi = float(band_product(mband, rigid_beam[np.newaxis])[0] @ rigid_beam)
+    moi = float(band_product(beam.m_band, rigid_beam[np.newaxis])[0] @ rigid_beam)
     rigid = np.concatenate([rigid_beam[beam_free], np.zeros(n_shell)])
     count = min(n_modes + n_shell, len(free))
     apart_k, apart_m = (None, None) if shell is None else _shell_diagonals(shell)
-    vals, vecs = band_eigenpairs(sub_band(kband, beam_free), sub_band(mband, beam_free), count,
-                                 apart_k, apart_m)
+    vals, vecs = band_eigenpairs(kband, mband, count, apart_k, apart_m)
     contact = int(np.searchsorted(free, 2 * node))
     weights = None
     if shell is not None:
@@ -216,6 +214,20 @@ def _free_dofs(n: int, pivot_dof: int, grip: Grip | None) -> np.ndarray:
     if grip is not None:
         return np.arange(n)
     return np.concatenate([np.arange(pivot_dof), np.arange(pivot_dof + 1, n)])
+
+
+def _pinned(band: np.ndarray, dof: int) -> np.ndarray:
+    """The lower band (n - 1, kd + 1) of the symmetric matrix of band (n, kd + 1) with its
+    row and column dof left out (bandeig.sub_band's entries, copied): the rows above dof
+    that reach past it take the next diagonal from there on."""
+    kd = band.shape[1] - 1
+    top = max(dof - kd, 0)
+    edge = np.zeros((dof - top, kd + 1))
+    for j in range(top, dof):
+        keep = dof - j  # diagonals d < keep stay; d >= keep skip the dropped DOF
+        edge[j - top, :keep] = band[j, :keep]
+        edge[j - top, keep:kd] = band[j, keep + 1:]
+    return np.concatenate([band[:top], edge, band[dof + 1:]])
 
 
 def _rigid_rotation(x: np.ndarray, pivot_m: float) -> np.ndarray:
@@ -296,6 +308,15 @@ def barrel_shell(bat: Bat, location_m: float) -> BarrelShell:
     """The barrel's shell modes for an impact at location_m (m from the knob) of a hollow bat."""
     span, cylinder = _barrel(bat)
     return shell_modes(location_m, span, cylinder, bat.contact_patch_m, bat.material.loss_factor)
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def _ring(bat: Bat) -> Ring:
+    """The barrel's ring mode (solver/hoop.py) from the bat's tables: the bat's, whatever
+    the impact location."""
+    xs = np.linspace(0.0, bat.length_m, 861)
+    return barrel_ring(xs, bat.diameter(xs), bat.wall(xs), bat.material.E1,
+                       bat.material.density)
 
 
 @lru_cache(maxsize=CACHE_SIZE)

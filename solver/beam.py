@@ -9,6 +9,7 @@ section over the element (flexibilities averaged for EI and kGA, masses for rhoA
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -94,15 +95,27 @@ _STIFFNESS_PATTERN = np.array([[0, 1, 4, 1], [1, 2, 5, 3], [4, 5, 0, 5], [1, 3, 
 _MASS_PATTERN = np.array([[0, 1, 2, 3], [1, 4, 5, 6], [2, 5, 0, 7], [3, 6, 7, 4]])
 
 
+# Up to this many elements (a location's one or two) the element matrices are made on floats,
+# element by element, by the same operations: no array calls for each value.
+SCALAR_ELEMENTS = 4
+
+
 def element_stiffnesses(length: np.ndarray, ei: np.ndarray, kga: np.ndarray) -> np.ndarray:
     """(ne, 4, 4) element_stiffness of every element at once (N/m, N, N m)."""
-    phi = 12.0 * ei / (kga * length**2)
-    c = ei / (length**3 * (1.0 + phi))
-    L = length  # noqa: N806
+    cube = length**3  # numpy's power (not a product of three): both paths use it
+    if len(length) <= SCALAR_ELEMENTS:
+        rows = [_stiffness_values(*e) for e in zip(length.tolist(), cube.tolist(), ei.tolist(),
+                                                   kga.tolist(), strict=True)]
+        return np.array(rows)[:, _STIFFNESS_PATTERN]
+    return np.stack(_stiffness_values(length, cube, ei, kga), axis=-1)[:, _STIFFNESS_PATTERN]
+
+
+def _stiffness_values(L, cube, ei, kga):  # noqa: N803, ANN001, ANN202 - floats or arrays alike
+    """element_stiffnesses' six distinct entries, of floats or of arrays (cube: L**3)."""
+    phi = 12.0 * ei / (kga * (L * L))
+    c = ei / (cube * (1.0 + phi))
     v12, v6 = c * 12.0, c * (6 * L)
-    values = np.stack([v12, v6, c * ((4 + phi) * L * L), c * ((2 - phi) * L * L), -v12, -v6],
-                      axis=-1)
-    return values[:, _STIFFNESS_PATTERN]
+    return [v12, v6, c * ((4 + phi) * L * L), c * ((2 - phi) * L * L), -v12, -v6]
 
 
 def element_mass(length: float, rho_a: float, rho_i: float, phi: float) -> np.ndarray:
@@ -115,16 +128,26 @@ def element_masses(length: np.ndarray, rho_a: np.ndarray, rho_i: np.ndarray,
                    phi: np.ndarray) -> np.ndarray:
     """(ne, 4, 4) element_mass of every element at once (kg, kg m, kg m^2): the
     translational (rhoA) matrix plus the rotary (rhoI) one, entry by entry."""
-    L = length  # noqa: N806
-    p, p2 = phi, phi * phi
-    mt = rho_a * L / (210.0 * (1 + p) ** 2)
+    if len(length) <= SCALAR_ELEMENTS:
+        rows = [_mass_values(*e) for e in zip(length.tolist(), rho_a.tolist(), rho_i.tolist(),
+                                              phi.tolist(), strict=True)]
+        return np.array(rows)[:, _MASS_PATTERN]
+    return np.stack(_mass_values(length, rho_a, rho_i, phi), axis=-1)[:, _MASS_PATTERN]
+
+
+def _mass_values(L, rho_a, rho_i, p):  # noqa: N803, ANN001, ANN202 - floats or arrays alike
+    """element_masses' eight distinct entries, of floats or of arrays (the same operations:
+    squares as products, which is what numpy's x ** 2 is)."""
+    p2 = p * p
+    q2 = (1 + p) * (1 + p)
+    mt = rho_a * L / (210.0 * q2)
     t11 = 70 * p2 + 147 * p + 78
     t12 = (35 * p2 + 77 * p + 44) * L / 4
     t13 = 35 * p2 + 63 * p + 27
     t14 = -(35 * p2 + 63 * p + 26) * L / 4
     t22 = (7 * p2 + 14 * p + 8) * L * L / 4
     t24 = -(7 * p2 + 14 * p + 6) * L * L / 4
-    mr = rho_i / (30.0 * (1 + p) ** 2 * L)
+    mr = rho_i / (30.0 * q2 * L)
     r12 = (3 - 15 * p) * L
     r22 = (10 * p2 + 5 * p + 4) * L * L
     r24 = (5 * p2 - 5 * p - 1) * L * L
@@ -133,17 +156,23 @@ def element_masses(length: np.ndarray, rho_a: np.ndarray, rho_i: np.ndarray,
     # the sums' distinct values, and (1,2) = -(0,3), (2,3) = -(0,1).
     d03 = mt * t14 + mr * r12
     d01 = mt * t12 + mr * r12
-    values = np.stack([mt * t11 + mr * 36.0, d01, mt * t13 + mr * -36.0, d03,
-                       mt * t22 + mr * r22, -d03, mt * t24 + mr * r24, -d01], axis=-1)
-    return values[:, _MASS_PATTERN]
+    return [mt * t11 + mr * 36.0, d01, mt * t13 + mr * -36.0, d03,
+            mt * t22 + mr * r22, -d03, mt * t24 + mr * r24, -d01]
 
 
 def node_positions(bat: Bat, n_elements: int = 96, extra: tuple[float, ...] = ()) -> np.ndarray:
     """Nodes (m): a uniform grid over the bat plus the pivot, point masses and extra points."""
+    _, must, keep = _grid_and_must(bat, n_elements, extra)
+    return np.unique(np.concatenate([keep, must, [0.0, bat.length_m]]))
+
+
+def _grid_and_must(bat: Bat, n_elements: int,
+                   extra: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """node_positions' uniform grid, the points that must be nodes, and the grid points kept."""
     grid = np.linspace(0.0, bat.length_m, n_elements + 1)
     must = np.array([bat.pivot_m, *(p.x_m for p in bat.point_masses), *extra])
     keep = grid[np.min(np.abs(grid[:, None] - must[None, :]), axis=1) > 0.3 * grid[1]]
-    return np.unique(np.concatenate([keep, must, [0.0, bat.length_m]]))
+    return grid, must, keep
 
 
 def element_properties(bat: Bat, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -202,19 +231,28 @@ def _summed(n: int, blocks: np.ndarray) -> np.ndarray:
     return out
 
 
-# The lower triangle of a 4x4 block as (row, column) pairs: entry (r, c), r >= c, lands at
-# band[2e + c, r - c].
-_LOWER = np.array([(r, c) for r in range(4) for c in range(r + 1)])
-
-
 def _banded(n: int, blocks: np.ndarray) -> np.ndarray:
     """(2n, 4) lower band of _summed(n, blocks): the same two terms per entry, to the bit."""
-    out = np.zeros((2 * n, 4))
-    r, c = _LOWER[:, 0], _LOWER[:, 1]
-    for first in (0, 1):  # even elements, then odd: no entry twice in one pass
-        e = np.arange(first, n - 1, 2)[:, None]
-        out[2 * e + c, r - c] += blocks[first::2][:, r, c]
-    return out
+    return _band_rows(blocks, 0, n - 1)
+
+
+def _band_rows(blocks: np.ndarray, first: int, last: int) -> np.ndarray:
+    """The rows of nodes first..last (2 each) of _banded(len(blocks) + 1, blocks).
+
+    Node k's rows (w, theta), band[2k + s, d] = K[2k + s + d, 2k + s], hold element k's
+    entries (r, c) = (s + d, s) and element k - 1's (2 + s + d, 2 + s): at most two terms,
+    added to 0 in either order (a + b == b + a), as _summed adds them.
+    """
+    ne = len(blocks)
+    out = np.zeros((last - first + 1, 2, 4))
+    right = blocks[first:min(last + 1, ne)]  # element k of node k, while there is one
+    out[: len(right), 0, :] += right[:, :, 0]
+    out[: len(right), 1, :3] += right[:, 1:, 1]
+    skip = 1 if first == 0 else 0  # node 0 has no element on its left
+    left = blocks[first - 1 + skip:last]
+    out[skip:, 0, :2] += left[:, 2:, 2]
+    out[skip:, 1, 0] += left[:, 3, 3]
+    return out.reshape(-1, 4)
 
 
 # Bats whose uniform mesh is kept: as many as batmodal keeps models of (its CACHE_SIZE), so
@@ -228,6 +266,81 @@ def uniform_beam(bat: Bat, n_elements: int) -> BeamModel:
     """assemble's model on node_positions(bat, n_elements), read-only, kept per bat: the
     base that each impact location's mesh is assembled from (bat_modal)."""
     return assemble(bat, node_positions(bat, n_elements)).read_only()
+
+
+def _node_at(xs: list[float], x: np.ndarray, point: float) -> int:
+    """assemble's node of a point mass, argmin |x - point|: the point itself, a node."""
+    k = bisect_left(xs, point)
+    return k if k < len(xs) and xs[k] == point else int(np.argmin(np.abs(x - point)))
+
+
+@lru_cache(maxsize=UNIFORM_BATS)
+def _uniform_edit(bat: Bat, n_elements: int) -> tuple[list[float], list[bool], float]:
+    """uniform_beam's nodes (m, a list), which of them are grid points alone (an extra point
+    within the threshold drops them; the pivot, point masses and ends stay), and that
+    threshold (m): node_positions' own values, made once per bat."""
+    grid, must, keep = _grid_and_must(bat, n_elements, ())
+    nodes = uniform_beam(bat, n_elements).x
+    fixed = np.concatenate([must, [0.0, bat.length_m]])
+    removable = np.isin(nodes, keep) & ~np.isin(nodes, fixed)
+    return nodes.tolist(), removable.tolist(), float(0.3 * grid[1])
+
+
+def location_beam(bat: Bat, n_elements: int, location_m: float) -> BeamModel:
+    """The beam on node_positions(bat, n_elements, extra=(location_m,)) (m), bands made:
+    assemble's model from uniform_beam to the bit, by editing the uniform one.
+
+    The location's node replaces the grid point near it: only the elements around it are
+    integrated, only their nodes' rows of the bands are summed again (as _banded sums them:
+    two terms an entry, a + b == b + a), the rest is the uniform model's, copied.
+    """
+    base = uniform_beam(bat, n_elements)
+    nodes, removable, threshold = _uniform_edit(bat, n_elements)
+    loc = float(location_m)
+    pos = bisect_left(nodes, loc)
+    # node_positions drops a grid point unless its distance to every must point (here only
+    # the location is new) exceeds the threshold: the same test on the same floats.
+    near = range(bisect_left(nodes, loc - 2.0 * threshold),
+                 bisect_right(nodes, loc + 2.0 * threshold))
+    drop = [k for k in near if removable[k] and not abs(nodes[k] - loc) > threshold]
+    start = min([pos, *drop])
+    stop = max([pos + (pos < len(nodes) and nodes[pos] == loc), *(k + 1 for k in drop)])
+    mid = sorted({*(nodes[k] for k in range(start, stop) if k not in drop), loc})
+    if mid == nodes[start:stop]:
+        return base
+    xs = nodes[:start] + mid + nodes[stop:]
+    x = np.array(xs)
+    shift = len(x) - len(nodes)
+    # Each new element is an old one (j: its index there) or fresh (integrated again).
+    j = np.arange(len(x) - 1)
+    j[start:] -= shift
+    fresh = []
+    for c in range(max(start - 1, 0), min(start + len(mid) - 1, len(x) - 2) + 1):
+        k = bisect_left(nodes, xs[c])
+        if k + 1 < len(nodes) and nodes[k] == xs[c] and nodes[k + 1] == xs[c + 1]:
+            j[c] = k
+        else:
+            j[c] = 0  # a placeholder: integrated below
+            fresh.append(c)
+    ei, kga, k_el, m_el = (base.EI[j], base.kGA[j], base.k_el[j], base.m_el[j])
+    where = np.array(fresh)
+    for whole, part in zip((ei, kga, k_el, m_el),
+                           element_properties(bat, x[:-1][where], x[1:][where]), strict=True):
+        whole[where] = part
+    masses = tuple((_node_at(xs, x, p.x_m), p.mass_kg) for p in bat.point_masses)
+    model = BeamModel(x, ei, kga, k_el, m_el, masses)
+    # The fresh elements' nodes first..last get their rows summed again; the nodes before
+    # keep their index, those after move by shift.
+    first, last = fresh[0], fresh[-1] + 1
+    for name, blocks, old in (("k_band", k_el, base.k_band), ("m_band", m_el, base.m_band)):
+        local = _band_rows(blocks, first, last)
+        if name == "m_band":
+            for i, mass in masses:
+                if first <= i <= last:
+                    local[2 * (i - first), 0] += mass
+        model.__dict__[name] = _read_only(np.concatenate(
+            [old[: 2 * first], local, old[2 * (last + 1 - shift):]]))
+    return model
 
 
 def modes(

@@ -51,19 +51,43 @@ def barrel_span(x: np.ndarray, d: np.ndarray) -> tuple[float, float]:
     return float(x[big[0]]), float(x[-1])
 
 
-def hoop_mode(location_m: float, x: np.ndarray, d: np.ndarray, t: np.ndarray,
-              modulus_pa: float, density: float) -> HoopMode | None:
-    """The hoop mode at an impact point, from the bat's d(x), t(x) tables (m); None if off it."""
+@dataclass(frozen=True)
+class Ring:
+    """The barrel's ring mode, whatever the impact point: span (m from the knob), generalised
+    mass (kg) referred to the antinode, circular frequency (rad/s)."""
+
+    barrel_m: tuple[float, float]
+    mass_kg: float
+    omega_rad_s: float
+
+
+def barrel_ring(x: np.ndarray, d: np.ndarray, t: np.ndarray, modulus_pa: float,
+                density: float) -> Ring:
+    """The barrel's ring mode from the bat's d(x), t(x) tables (m)."""
     x_a, x_b = barrel_span(x, d)
     length = x_b - x_a
-    phi = math.sin(math.pi * (location_m - x_a) / length) if x_a < location_m < x_b else 0.0
-    if phi < MIN_PARTICIPATION:
-        return None
     mid = 0.5 * (x_a + x_b)
     d_mid = float(np.interp(mid, x, d))
     t_mid = float(np.interp(mid, x, t))
     omega = ring_frequency(d_mid, t_mid, modulus_pa, density)
     r_mid = 0.5 * (d_mid - t_mid)
     mass = density * t_mid * math.pi * r_mid * (1.0 + 1.0 / N_HOOP**2) * 0.5 * length
-    m_seen = mass / phi**2
+    return Ring((x_a, x_b), mass, omega)
+
+
+def ring_at(location_m: float, ring: Ring) -> HoopMode | None:
+    """The ring mode seen at an impact point (m from the knob); None if off the barrel."""
+    x_a, x_b = ring.barrel_m
+    length = x_b - x_a
+    phi = math.sin(math.pi * (location_m - x_a) / length) if x_a < location_m < x_b else 0.0
+    if phi < MIN_PARTICIPATION:
+        return None
+    m_seen = ring.mass_kg / phi**2
+    omega = ring.omega_rad_s
     return HoopMode(m_seen, m_seen * omega**2, omega / (2.0 * math.pi), phi, (x_a, x_b))
+
+
+def hoop_mode(location_m: float, x: np.ndarray, d: np.ndarray, t: np.ndarray,
+              modulus_pa: float, density: float) -> HoopMode | None:
+    """The hoop mode at an impact point, from the bat's d(x), t(x) tables (m); None if off it."""
+    return ring_at(location_m, barrel_ring(x, d, t, modulus_pa, density))

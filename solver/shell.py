@@ -153,18 +153,32 @@ def shell_modes(location_m: float, barrel: tuple[float, float], cylinder: Cylind
     x_a, x_b = barrel
     modes: list[ShellMode] = []
     if x_a < location_m < x_b:
-        r, length = cylinder.radius_m, cylinder.length_m
-        for n in range(N_RANGE[0], N_RANGE[1] + 1):
-            around = _sinc(n * patch_m / r)
-            for m in range(1, M_MAX + 1):
-                k_ax = m * math.pi / length
-                psi = math.sin(k_ax * (location_m - x_a)) * _sinc(k_ax * patch_m) * around
-                omega, amp = cylinder.omega(m, n)
-                if abs(psi) < MIN_PARTICIPATION or omega > 2.0 * math.pi * MAX_FREQ_HZ:
-                    continue
-                modes.append(ShellMode(n, m, omega / (2.0 * math.pi), cylinder.modal_mass(amp),
-                                       psi, 0.5 * loss_factor))
+        zeta = 0.5 * loss_factor
+        for n, m, k_ax, axial, around, freq_hz, mass in _mode_table(cylinder, patch_m):
+            psi = math.sin(k_ax * (location_m - x_a)) * axial * around
+            if abs(psi) < MIN_PARTICIPATION:
+                continue
+            modes.append(ShellMode(n, m, freq_hz, mass, psi, zeta))
     return BarrelShell(cylinder, barrel, tuple(modes))
+
+
+@lru_cache(maxsize=64)
+def _mode_table(cylinder: Cylinder, patch_m: float) -> tuple[tuple, ...]:
+    """What shell_modes needs of each (n, m) mode below MAX_FREQ_HZ, whatever the impact
+    point: n, m, the axial wavenumber (1/m), the patch's axial and circumferential sincs,
+    the frequency (Hz) and the generalised mass (kg)."""
+    r, length = cylinder.radius_m, cylinder.length_m
+    table = []
+    for n in range(N_RANGE[0], N_RANGE[1] + 1):
+        around = _sinc(n * patch_m / r)
+        for m in range(1, M_MAX + 1):
+            k_ax = m * math.pi / length
+            omega, amp = cylinder.omega(m, n)
+            if omega > 2.0 * math.pi * MAX_FREQ_HZ:
+                continue
+            table.append((n, m, k_ax, _sinc(k_ax * patch_m), around, omega / (2.0 * math.pi),
+                          cylinder.modal_mass(amp)))
+    return tuple(table)
 
 
 def local_compliance(shell: BarrelShell) -> float:
