@@ -18,7 +18,7 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
-from .bandeig import band_eigenpairs, band_product, lowest_eigenpairs
+from .bandeig import band_eigenpairs, band_product, lower_band
 from .bat import Bat
 from .beam import BeamModel, location_beam
 from .grip import Grip
@@ -31,6 +31,9 @@ SWING_POINT_FROM_END_M = 0.150  # swing speed is measured 6 in from the barrel e
 # and a study's worker revisit the same points (each model ~0.3-0.4 MB with its response
 # maps; K and M over all DOFs, ~0.6 MB more, only if asked for).
 CACHE_SIZE = 32
+# The ring hoop's DOF sits between w and theta of the contact node: the beam's couplings
+# across it (half-bandwidth 3) reach one diagonal further.
+HOOP_BANDWIDTH = 4
 
 
 @dataclass(frozen=True)
@@ -263,8 +266,7 @@ def _with_hoop(bat: Bat, location_m: float, beam: BeamModel, hoop: HoopMode, nod
     ndof = 2 * len(beam.x)
     k_full = np.zeros((ndof + 1, ndof + 1))
     m_full = np.zeros((ndof + 1, ndof + 1))
-    k_full[:ndof, :ndof] = beam.K
-    m_full[:ndof, :ndof] = beam.M
+    beam.add_to(k_full, m_full)
     # The ovalisation moves no centre of mass: the ring's mass stays in the beam, and
     # the hoop's kinetic energy is that of the relative motion h = w_contact - w_beam,
     # 1/2 m (h')^2. In (w_beam, w_contact) that is the block m [[1, -1], [-1, 1]], so
@@ -298,7 +300,11 @@ def _hoop_modes(k_full: np.ndarray, m_full: np.ndarray, count: int, free: np.nda
     place = np.arange(len(free), dtype=float)
     place[-1] = np.searchsorted(free, contact_w) + 0.5
     order = np.argsort(place)
-    vals, banded = lowest_eigenpairs(k_full, m_full, count, dofs=free[order])
+    # bandeig.lowest_eigenpairs' bands of these DOFs, gathered at the width the hoop's
+    # place gives them (band_eigenpairs drops a diagonal that is zero in both).
+    dofs = free[order].astype(np.int64)
+    vals, banded = band_eigenpairs(lower_band(k_full, HOOP_BANDWIDTH, dofs),
+                                   lower_band(m_full, HOOP_BANDWIDTH, dofs), count)
     vecs = np.empty_like(banded)
     vecs[order] = banded
     return vals, vecs

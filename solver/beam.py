@@ -54,6 +54,13 @@ class BeamModel:
         """(2n, 4) M's lower band, read-only (M's entries to the bit)."""
         return _read_only(self._with_masses(_banded(len(self.x), self.m_el), 1))
 
+    def add_to(self, k: np.ndarray, m: np.ndarray) -> None:
+        """Sum K and M (N/m ..., kg ...) into the leading (2n, 2n) blocks of k and m, zeros
+        there: their entries as K and M have them, without K and M being made."""
+        n = len(self.x)
+        _summed(n, self.k_el, k[: 2 * n, : 2 * n])
+        self._with_masses(_summed(n, self.m_el, m[: 2 * n, : 2 * n]), 2)
+
     def read_only(self) -> BeamModel:
         """This model with its element arrays made read-only (a model that is kept)."""
         for arr in (self.x, self.EI, self.kGA, self.k_el, self.m_el):
@@ -219,9 +226,10 @@ def assemble(bat: Bat, x_nodes: np.ndarray, base: BeamModel | None = None) -> Be
     return BeamModel(x_nodes, ei, kga, k_el, m_el, masses)
 
 
-def _summed(n: int, blocks: np.ndarray) -> np.ndarray:
-    """The (2n, 2n) sum of the (n - 1, 4, 4) element blocks (element e's at DOF 2e)."""
-    out = np.zeros((2 * n, 2 * n))
+def _summed(n: int, blocks: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """The (2n, 2n) sum of the (n - 1, 4, 4) element blocks (element e's at DOF 2e), made in
+    out (zeros) if given."""
+    out = np.zeros((2 * n, 2 * n)) if out is None else out
     # A global entry gets at most two elements' terms, and a + b == b + a, so adding the
     # even elements' blocks, then the odd ones' (neither set overlapping itself), is the
     # element loop's sum.
