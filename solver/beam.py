@@ -230,12 +230,16 @@ def _summed(n: int, blocks: np.ndarray, out: np.ndarray | None = None) -> np.nda
     """The (2n, 2n) sum of the (n - 1, 4, 4) element blocks (element e's at DOF 2e), made in
     out (zeros) if given."""
     out = np.zeros((2 * n, 2 * n)) if out is None else out
+    s0, s1 = out.strides
     # A global entry gets at most two elements' terms, and a + b == b + a, so adding the
-    # even elements' blocks, then the odd ones' (neither set overlapping itself), is the
-    # element loop's sum.
+    # even elements' blocks, then the odd ones' (neither set overlapping itself: each is one
+    # strided view of out, element e's block at [2e, 2e]), is the element loop's sum.
     for first in (0, 1):
-        rows = 2 * np.arange(first, n - 1, 2)[:, None, None] + np.arange(4)[None, :, None]
-        out[rows, rows.transpose(0, 2, 1)] += blocks[first::2]
+        part = blocks[first::2]
+        view = np.lib.stride_tricks.as_strided(out[2 * first:, 2 * first:],
+                                               shape=(len(part), 4, 4),
+                                               strides=(4 * (s0 + s1), s0, s1))
+        view += part
     return out
 
 
@@ -283,15 +287,16 @@ def _node_at(xs: list[float], x: np.ndarray, point: float) -> int:
 
 
 @lru_cache(maxsize=UNIFORM_BATS)
-def _uniform_edit(bat: Bat, n_elements: int) -> tuple[list[float], list[bool], float]:
-    """uniform_beam's nodes (m, a list), which of them are grid points alone (an extra point
-    within the threshold drops them; the pivot, point masses and ends stay), and that
-    threshold (m): node_positions' own values, made once per bat."""
+def _uniform_edit(bat: Bat,
+                  n_elements: int) -> tuple[BeamModel, list[float], list[bool], float]:
+    """uniform_beam, its nodes (m, a list), which of them are grid points alone (an extra
+    point within the threshold drops them; the pivot, point masses and ends stay), and that
+    threshold (m): node_positions' own values, made once per bat (one look-up a location)."""
     grid, must, keep = _grid_and_must(bat, n_elements, ())
-    nodes = uniform_beam(bat, n_elements).x
+    base = uniform_beam(bat, n_elements)
     fixed = np.concatenate([must, [0.0, bat.length_m]])
-    removable = np.isin(nodes, keep) & ~np.isin(nodes, fixed)
-    return nodes.tolist(), removable.tolist(), float(0.3 * grid[1])
+    removable = np.isin(base.x, keep) & ~np.isin(base.x, fixed)
+    return base, base.x.tolist(), removable.tolist(), float(0.3 * grid[1])
 
 
 def location_beam(bat: Bat, n_elements: int, location_m: float) -> BeamModel:
@@ -302,8 +307,7 @@ def location_beam(bat: Bat, n_elements: int, location_m: float) -> BeamModel:
     integrated, only their nodes' rows of the bands are summed again (as _banded sums them:
     two terms an entry, a + b == b + a), the rest is the uniform model's, copied.
     """
-    base = uniform_beam(bat, n_elements)
-    nodes, removable, threshold = _uniform_edit(bat, n_elements)
+    base, nodes, removable, threshold = _uniform_edit(bat, n_elements)
     loc = float(location_m)
     pos = bisect_left(nodes, loc)
     # node_positions drops a grid point unless its distance to every must point (here only

@@ -11,10 +11,12 @@ from solver.bandeig import lower_band
 from solver.bandeig_kernels import half_bandwidth
 from solver.bat import load_bat
 from solver.beam import (
+    SCALAR_ELEMENTS,
     assemble,
     bending_frequencies,
     element_masses,
     element_stiffnesses,
+    location_beam,
     node_positions,
     uniform_beam,
 )
@@ -124,6 +126,32 @@ def test_a_locations_mesh_from_the_uniform_one_is_assembled_to_the_bit(name: str
         assert np.array_equal(patched.k_band, lower_band(whole.K, 3))
         assert np.array_equal(patched.m_band, lower_band(whole.M, 3))
         assert half_bandwidth(whole.K, np.arange(len(whole.K))) == 3
+        # location_beam edits the uniform model (its nodes, elements and band rows): the
+        # same model, bands included, to the bit.
+        edited = location_beam(bat, 96, loc)
+        for f in ("x", "EI", "kGA", "k_el", "m_el", "k_band", "m_band", "K", "M"):
+            assert getattr(edited, f).tobytes() == getattr(whole, f).tobytes(), (loc, f)
+        assert edited.point_masses == whole.point_masses
+
+
+def test_a_few_elements_matrices_on_floats_are_the_arrays_ones_to_the_bit() -> None:
+    """element_stiffnesses and element_masses make up to SCALAR_ELEMENTS elements on floats,
+    more as arrays: the same operations, so each element's matrices do not depend on how
+    many are made with it (a location's elements and the uniform mesh's agree)."""
+    rng = np.random.default_rng(3)
+    n = 3 * SCALAR_ELEMENTS
+    length = rng.uniform(0.002, 0.02, n)
+    ei, kga = rng.uniform(10.0, 1e4, n), rng.uniform(1e5, 1e8, n)
+    rho_a, rho_i = rng.uniform(0.1, 3.0, n), rng.uniform(1e-6, 1e-3, n)
+    phi = 12.0 * ei / (kga * length**2)
+    many_k, many_m = element_stiffnesses(length, ei, kga), element_masses(length, rho_a, rho_i,
+                                                                          phi)
+    for i in range(0, n, SCALAR_ELEMENTS):
+        few = slice(i, i + SCALAR_ELEMENTS)
+        assert element_stiffnesses(length[few], ei[few], kga[few]).tobytes() == \
+            many_k[few].tobytes()
+        assert element_masses(length[few], rho_a[few], rho_i[few], phi[few]).tobytes() == \
+            many_m[few].tobytes()
 
 
 def test_element_matrices_are_the_written_out_entries() -> None:
