@@ -225,12 +225,15 @@ def _pinned(band: np.ndarray, dof: int) -> np.ndarray:
     that reach past it take the next diagonal from there on."""
     kd = band.shape[1] - 1
     top = max(dof - kd, 0)
-    edge = np.zeros((dof - top, kd + 1))
+    out = np.empty((band.shape[0] - 1, kd + 1))
+    out[:top] = band[:top]
+    out[dof:] = band[dof + 1:]
     for j in range(top, dof):
         keep = dof - j  # diagonals d < keep stay; d >= keep skip the dropped DOF
-        edge[j - top, :keep] = band[j, :keep]
-        edge[j - top, keep:kd] = band[j, keep + 1:]
-    return np.concatenate([band[:top], edge, band[dof + 1:]])
+        out[j, :keep] = band[j, :keep]
+        out[j, keep:kd] = band[j, keep + 1:]
+        out[j, kd] = 0.0
+    return out
 
 
 def _rigid_rotation(x: np.ndarray, pivot_m: float) -> np.ndarray:

@@ -193,10 +193,11 @@ def element_properties(bat: Bat, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarr
     gx, gw = gauss_points_between(a, b, order=4)
     sec = section(bat, gx)
     w = gw.reshape(ne, 4)
-    ei = lengths / np.sum(w / sec.EI.reshape(ne, 4), axis=1)
-    kga = lengths / np.sum(w / sec.kGA.reshape(ne, 4), axis=1)
-    rho_a = np.sum(w * sec.rhoA.reshape(ne, 4), axis=1) / lengths
-    rho_i = np.sum(w * sec.rhoI.reshape(ne, 4), axis=1) / lengths
+    total = np.add.reduce  # np.sum's own reduction, without its wrapper (a location's few)
+    ei = lengths / total(w / sec.EI.reshape(ne, 4), axis=1)
+    kga = lengths / total(w / sec.kGA.reshape(ne, 4), axis=1)
+    rho_a = total(w * sec.rhoA.reshape(ne, 4), axis=1) / lengths
+    rho_i = total(w * sec.rhoI.reshape(ne, 4), axis=1) / lengths
     phi = 12.0 * ei / (kga * lengths**2)
     return (ei, kga, element_stiffnesses(lengths, ei, kga),
             element_masses(lengths, rho_a, rho_i, phi))

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -100,9 +101,12 @@ def _cylinder_mode(cylinder: Cylinder, m: int, n: int) -> tuple[float, np.ndarra
     return cylinder._solve(m, n)
 
 
-@dataclass(frozen=True)
-class ShellMode:
-    """One barrel mode seen at an impact: order, frequency (Hz), mass (kg), share at the patch."""
+class ShellMode(NamedTuple):
+    """One barrel mode seen at an impact: order, frequency (Hz), mass (kg), share at the patch.
+
+    A named tuple (immutable, like a frozen dataclass): a location makes some twenty, and a
+    tuple is made in a third of a dataclass's time.
+    """
 
     n: int
     m: int
