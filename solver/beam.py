@@ -257,6 +257,8 @@ def _band_rows(blocks: np.ndarray, first: int, last: int) -> np.ndarray:
     added to 0 in either order (a + b == b + a), as _summed adds them.
     """
     ne = len(blocks)
+    if last - first < SCALAR_ELEMENTS:  # a location's few nodes: the same sums on floats
+        return _few_band_rows(blocks, first, last)
     out = np.zeros((last - first + 1, 2, 4))
     right = blocks[first:min(last + 1, ne)]  # element k of node k, while there is one
     out[: len(right), 0, :] += right[:, :, 0]
@@ -266,6 +268,26 @@ def _band_rows(blocks: np.ndarray, first: int, last: int) -> np.ndarray:
     out[skip:, 0, :2] += left[:, 2:, 2]
     out[skip:, 1, 0] += left[:, 3, 3]
     return out.reshape(-1, 4)
+
+
+def _few_band_rows(blocks: np.ndarray, first: int, last: int) -> np.ndarray:
+    """_band_rows on floats: 0 + element k's term, + element k - 1's, entry by entry."""
+    lo = max(first - 1, 0)
+    near = blocks[lo:last + 1].tolist()  # [element][r][c]
+    rows = []
+    for k in range(first, last + 1):
+        w, theta = [0.0] * 4, [0.0] * 4
+        if k < len(blocks):
+            right = near[k - lo]
+            w = [0.0 + right[d][0] for d in range(4)]
+            theta = [0.0 + right[1 + d][1] for d in range(3)] + [0.0]
+        if k >= 1:
+            left = near[k - 1 - lo]
+            w[0] += left[2][2]
+            w[1] += left[3][2]
+            theta[0] += left[3][3]
+        rows += [w, theta]
+    return np.array(rows)
 
 
 # Bats whose uniform mesh is kept: as many as batmodal keeps models of (its CACHE_SIZE), so

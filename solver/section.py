@@ -112,8 +112,8 @@ def layers(bat: Bat, x: np.ndarray, discrete: bool = False) -> list[Layer]:
     core = Layer(
         r_core_out,
         np.minimum(r_core_in, r_core_out),
-        np.full_like(x, mat.E1),
-        np.full_like(x, mat.shear_axial),
+        np.full(x.shape, mat.E1),
+        np.full(x.shape, mat.shear_axial),
         mat.density,
         mat.nu12,
     )
@@ -127,7 +127,9 @@ def section(bat: Bat, x: np.ndarray, discrete: bool = False,
     x = np.asarray(x, dtype=float)
     zero = np.zeros_like(x)
     a_sum, i_sum, ra, ri, ei, kga = (zero.copy() for _ in range(6))
-    for layer in layers(bat, x, discrete) if stack is None else stack:
+    made = stack is None
+    stack = layers(bat, x, discrete) if made else stack
+    for layer in stack:
         area, inertia = annulus(layer.r_outer, layer.r_inner)
         ratio = np.divide(layer.r_inner, layer.r_outer, out=zero.copy(), where=layer.r_outer > 0)
         a_sum += area
@@ -136,7 +138,10 @@ def section(bat: Bat, x: np.ndarray, discrete: bool = False,
         ri += layer.density * inertia
         ei += layer.E * inertia
         kga += shear_coefficient(ratio, layer.nu) * layer.G * area
-    return Section(x, a_sum, i_sum, ra, ri, ei, kga, 0.5 * bat.diameter(x))
+    # The outermost layer of layers' stack is bounded by the bat's surface, 0.5 d(x): the
+    # same values (a stack from elsewhere may be another).
+    r_outer = stack[-1].r_outer.copy() if made else 0.5 * bat.diameter(x)
+    return Section(x, a_sum, i_sum, ra, ri, ei, kga, r_outer)
 
 
 @lru_cache(maxsize=8)

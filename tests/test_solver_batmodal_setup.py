@@ -16,6 +16,7 @@ from solver.bat import load_bat
 from solver.batmodal import _pinned, _ring
 from solver.beam import location_beam
 from solver.hoop import hoop_mode, ring_at
+from solver.section import section
 
 
 @pytest.mark.parametrize("dof", [0, 1, 2, 3, 4, 37, 38, 190, 194, 195])
@@ -36,3 +37,13 @@ def test_the_ring_kept_per_bat_gives_hoop_modes_mode_to_the_bit() -> None:
     tables = (xs, bat.diameter(xs), bat.wall(xs), bat.material.E1, bat.material.density)
     for loc in np.linspace(0.3, bat.length_m, 29):
         assert ring_at(float(loc), _ring(bat)) == hoop_mode(float(loc), *tables)
+
+
+@pytest.mark.parametrize("name", ["ash", "aluminum", "reinforced"])
+def test_a_sections_outer_radius_is_half_the_bats_diameter_to_the_bit(name: str) -> None:
+    """section reads its r_outer off the outermost layer it made (a sleeve's, the wall's or
+    the wood's): half the bat's diameter there, the value it computed again before."""
+    bat = load_bat(name)
+    x = np.linspace(0.0, bat.length_m, 301)
+    for discrete in (False, True):
+        assert section(bat, x, discrete).r_outer.tobytes() == (0.5 * bat.diameter(x)).tobytes()
