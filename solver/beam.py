@@ -110,11 +110,16 @@ SCALAR_ELEMENTS = 4
 def element_stiffnesses(length: np.ndarray, ei: np.ndarray, kga: np.ndarray) -> np.ndarray:
     """(ne, 4, 4) element_stiffness of every element at once (N/m, N, N m)."""
     cube = length**3  # numpy's power (not a product of three): both paths use it
-    if len(length) <= SCALAR_ELEMENTS:
-        rows = [_stiffness_values(*e) for e in zip(length.tolist(), cube.tolist(), ei.tolist(),
-                                                   kga.tolist(), strict=True)]
-        return np.array(rows)[:, _STIFFNESS_PATTERN]
-    return np.stack(_stiffness_values(length, cube, ei, kga), axis=-1)[:, _STIFFNESS_PATTERN]
+    return _per_element(_stiffness_values, _STIFFNESS_PATTERN, length, cube, ei, kga)
+
+
+def _per_element(values, pattern: np.ndarray, *columns: np.ndarray) -> np.ndarray:  # noqa: ANN001
+    """(ne, 4, 4) matrices from values(*columns)' distinct entries placed by pattern: on
+    floats element by element for a location's few elements, else on whole arrays."""
+    if len(columns[0]) <= SCALAR_ELEMENTS:
+        rows = [values(*e) for e in zip(*(c.tolist() for c in columns), strict=True)]
+        return np.array(rows)[:, pattern]
+    return np.stack(values(*columns), axis=-1)[:, pattern]
 
 
 def _stiffness_values(L, cube, ei, kga):  # noqa: N803, ANN001, ANN202 - floats or arrays alike
@@ -135,11 +140,7 @@ def element_masses(length: np.ndarray, rho_a: np.ndarray, rho_i: np.ndarray,
                    phi: np.ndarray) -> np.ndarray:
     """(ne, 4, 4) element_mass of every element at once (kg, kg m, kg m^2): the
     translational (rhoA) matrix plus the rotary (rhoI) one, entry by entry."""
-    if len(length) <= SCALAR_ELEMENTS:
-        rows = [_mass_values(*e) for e in zip(length.tolist(), rho_a.tolist(), rho_i.tolist(),
-                                              phi.tolist(), strict=True)]
-        return np.array(rows)[:, _MASS_PATTERN]
-    return np.stack(_mass_values(length, rho_a, rho_i, phi), axis=-1)[:, _MASS_PATTERN]
+    return _per_element(_mass_values, _MASS_PATTERN, length, rho_a, rho_i, phi)
 
 
 def _mass_values(L, rho_a, rho_i, p):  # noqa: N803, ANN001, ANN202 - floats or arrays alike
