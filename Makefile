@@ -19,6 +19,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check solver plc machine tests bench tools examples
+	$(BIN)/python tools/warm_kernels.py
 	$(BIN)/python -m pytest -q -m "not slow" -n 2 --dist loadgroup
 
 bench: $(STAMP)
