@@ -8,10 +8,19 @@ single process (hit speed 34.34098502102508 against the golden 34.34098502102506
 golden session and the serial-against-pool comparison of a wall impact failed.
 The two copies came from the same source, numba and CPU, and the cause is not known.
 Compiled here, in the order a study worker compiles them, every test process loads the
-same machine code, and the kernels' compile time no longer falls inside the real-time tests.
+same machine code. The golden short session then compiles the machine's kernels (plant,
+devices, log), so that their compile time no longer falls inside the tests that interrupt
+a session or wait in real time: with a cold cache a session's first minute is spent
+compiling, and a Ctrl-C sent then was not honoured (tests/test_session_log's killed session
+ran all its shots).
 """
 
 from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from regen_golden import run_short_session  # tools/ is this script's folder
 
 import machine.studies.warmup  # noqa: F401 - one coarse bat impact: every study kernel
 from solver.ball import load_ball
@@ -19,3 +28,5 @@ from solver.wall import wall_impact
 
 if __name__ == "__main__":
     wall_impact(load_ball("synthetic"), 49.0, mesh="coarse")
+    with tempfile.TemporaryDirectory() as tmp:
+        run_short_session(Path(tmp))
