@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import signal
+import warnings
 from pathlib import Path
 
 import pytest
@@ -16,6 +18,21 @@ _TOOL = HERE.parent / "tools" / "regen_golden.py"
 _spec = importlib.util.spec_from_file_location("regen_golden", _TOOL)
 golden_tool = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(golden_tool)
+
+
+@pytest.fixture(autouse=True)
+def _sigint_handler_kept(request):  # noqa: ANN001, ANN202 - pytest's fixture protocol
+    """Give SIGINT back the handler it had before each test, and say which test changed it.
+
+    A handler left behind in a pytest worker is inherited by the processes its later tests
+    start when it is SIG_IGN (an ignored signal stays ignored across exec): the tests that
+    Ctrl-C a session or a host then waited for processes that never heard it.
+    """
+    before = signal.getsignal(signal.SIGINT)
+    yield
+    if signal.getsignal(signal.SIGINT) is not before:
+        signal.signal(signal.SIGINT, before)
+        warnings.warn(f"{request.node.nodeid} left SIGINT's handler changed", stacklevel=1)
 
 
 @pytest.fixture(scope="session")
