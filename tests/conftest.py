@@ -24,9 +24,11 @@ _spec.loader.exec_module(golden_tool)
 def _sigint_handler_kept(request):  # noqa: ANN001, ANN202 - pytest's fixture protocol
     """Give SIGINT back the handler it had before each test, and say which test changed it.
 
-    A handler left behind in a pytest worker is inherited by the processes its later tests
-    start when it is SIG_IGN (an ignored signal stays ignored across exec): the tests that
-    Ctrl-C a session or a host then waited for processes that never heard it.
+    A handler left behind would be process-wide state leaking into later tests; a SIG_IGN
+    would also be inherited by the processes they start (an ignored signal stays ignored
+    across exec), and the tests that Ctrl-C a session or a host would wait for processes
+    that never hear it. (That is also why the suite must not be started in the background
+    of a shell without job control: such a shell starts it with SIGINT ignored.)
     """
     before = signal.getsignal(signal.SIGINT)
     yield

@@ -9,10 +9,8 @@ golden session and the serial-against-pool comparison of a wall impact failed.
 The two copies came from the same source, numba and CPU, and the cause is not known.
 Compiled here, in the order a study worker compiles them, every test process loads the
 same machine code. The golden short session then compiles the machine's kernels (plant,
-devices, log), so that their compile time no longer falls inside the tests that interrupt
-a session or wait in real time: with a cold cache a session's first minute is spent
-compiling, and a Ctrl-C sent then was not honoured (tests/test_session_log's killed session
-ran all its shots).
+devices, log), so that their compile time (a cold session's first minute) does not fall
+inside the tests that time a session or interrupt it.
 """
 
 from __future__ import annotations
