@@ -39,14 +39,22 @@ MAX_CLOSING_M_S = 300.0
 # A contact lasts about a millisecond; 50 ms of simulated time (tens of thousands of steps
 # of the default mesh) bounds every run, whatever its inputs.
 MAX_TIME_S = 0.05
+# The step is tssfac times the smallest element estimate L / c. That estimate is 1.52
+# (fine mesh) to 1.68 (coarse) times below the assembled mesh's true critical step 2 /
+# omega_max (tools/ball_stable_step.py; a test holds the bound), so 1.4 keeps 8 % margin
+# on the finest mesh, and the default 1.2 takes 0.71-0.79 of critical. The contact springs
+# are sized on their own step (penalty_tssfac), so the step does not change the contact's
+# stiffness (k ~ 1 / dt^2 would make a larger step a softer contact).
+TSSFAC_MAX = 1.4
 
 
 @dataclass(frozen=True)
 class FEOptions:
     """Numerical knobs of the ball FE; the defaults are the ones the tests defend."""
 
-    tssfac: float = 0.85  # fraction of the elements' stable step used (-)
-    penalty_scale: float = 0.5  # contact spring k = scale * nodal mass / dt^2 (LS-DYNA SOFT=1)
+    tssfac: float = 1.2  # the step over the elements' estimate L / c (-): see TSSFAC_MAX
+    penalty_scale: float = 0.5  # contact spring k = scale * nodal mass / dt_k^2 (LS-DYNA SOFT=1)
+    penalty_tssfac: float = 0.85  # dt_k, the step the springs are sized on, over L / c (-)
     bulk_linear: float = 0.06  # LS-DYNA's Q2 default
     bulk_quadratic: float = 1.5  # LS-DYNA's Q1 default (it enters squared)
     hourglass_stiffness: float = 0.05  # of the fully integrated quad's hourglass stiffness
@@ -59,11 +67,22 @@ class FEOptions:
     n_samples: int = 4096  # at most this many history samples
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.tssfac <= 1.0:
-            raise ModelError(f"FEOptions: tssfac = {self.tssfac!r} must be in (0, 1]")
-        # Above ~1 the contact springs alone would spend the step's stability margin.
+        for name in ("tssfac", "penalty_tssfac"):
+            if not 0.0 < getattr(self, name) <= TSSFAC_MAX:
+                raise ModelError(f"FEOptions: {name} = {getattr(self, name)!r} must be in "
+                                 f"(0, {TSSFAC_MAX:g}]")
         if not 0.0 < self.penalty_scale <= 1.0:
             raise ModelError(f"FEOptions: penalty_scale = {self.penalty_scale!r} must be in (0, 1]")
+        # A spring on a node of mass m is stable alone up to 2 sqrt(m / k); at twice the step
+        # it adds at most (dt / that)^2 = 1/4 to the node's (omega dt / 2)^2, which the
+        # elements hold at or below (TSSFAC_MAX / 1.52)^2 = 0.85: the sum stays below 1.
+        spring_step = 2.0 * self.penalty_tssfac / math.sqrt(self.penalty_scale)
+        if spring_step < 2.0 * self.tssfac * (1.0 - 1e-9):
+            raise ModelError(
+                f"FEOptions: the contact springs' own stable step, 2 penalty_tssfac / "
+                f"sqrt(penalty_scale) = {spring_step:.3g} element steps, must be at least twice "
+                f"tssfac = {self.tssfac!r}: raise penalty_tssfac or lower penalty_scale"
+            )
         for name in ("bulk_linear", "bulk_quadratic", "hourglass_stiffness", "hourglass_viscosity"):
             if not getattr(self, name) >= 0.0:
                 raise ModelError(f"FEOptions: {name} = {getattr(self, name)!r} must be >= 0")
@@ -197,7 +216,7 @@ class _Prepared:
     mass: np.ndarray  # (nn,) lumped nodal masses (kg/rad)
     on_axis: np.ndarray  # (nn,) bool
     ref: np.ndarray  # (ne, N_REF) reference data
-    dt0: float  # the largest stable step (s) times tssfac
+    dt0: float  # the first step (s): the elements' estimate times tssfac
     kpen: np.ndarray  # (ns,) contact penalty stiffness (N/m/rad)
     conn: np.ndarray  # chunked connectivity
     runs: np.ndarray  # its corner_runs
@@ -244,8 +263,9 @@ def _prepared(ball: Ball, mesh: str, opts: FEOptions, w0_m: float) -> _Prepared:
     ref = setup.reference_data(
         x, grid.elements, par, opts.hourglass_stiffness, opts.hourglass_viscosity
     )
-    dt0 = opts.tssfac * setup.stable_step(x, grid.elements, ref, par)
-    kpen = opts.penalty_scale * mass[grid.surface] / dt0**2
+    estimate = setup.stable_step(x, grid.elements, ref, par)
+    dt0 = opts.tssfac * estimate
+    kpen = opts.penalty_scale * mass[grid.surface] / (opts.penalty_tssfac * estimate)**2
     cbar, hist = setup.fresh_state(grid.n_elements)
     conn, ref_chunked = el.chunked_conn(grid.elements), el.chunked(ref)
     runs, slots = el.corner_runs(conn), el.node_slots(grid.elements, grid.n_nodes)

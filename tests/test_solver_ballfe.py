@@ -13,7 +13,7 @@ from scipy.special import spherical_jn
 from solver import ballfe_element as el
 from solver import ballfe_setup as setup
 from solver.ball import load_ball
-from solver.ballfe import FEOptions, hertz_contact, impact
+from solver.ballfe import TSSFAC_MAX, FEOptions, hertz_contact, impact
 from solver.ballmesh import ball_mesh
 from solver.errors import ModelError, SolverError
 from solver.target import ModalTarget, free_mass, rigid_wall
@@ -254,18 +254,24 @@ def test_non_finite_node_makes_its_element_degenerate(bad_value: float) -> None:
     assert bad == int(np.flatnonzero((mesh.elements == node).any(axis=1))[0])
 
 
-def test_element_step_is_below_the_true_critical_step() -> None:
+@pytest.mark.parametrize("level", ["coarse", "default", "fine"])
+@pytest.mark.parametrize("ball", ["traditional", "synthetic"])
+def test_element_step_is_below_the_true_critical_step(level: str, ball: str) -> None:
     # The step is tssfac times the element estimate L / (Q + sqrt(Q^2 + c^2)); it is stable
-    # only if the estimate is below 2 / omega_max of the assembled mesh. At rest (Q = 0) the
-    # coarse mesh's true critical step is 1.68 x the estimate (default 1.61): the hoop term
-    # in L and the lumped mass make it conservative. Bounds: above 1.2 (at 1, tssfac 0.85
-    # would be 15 % from instability, not the ~50 % found) and below 2.5 (a wrong mass or
-    # stiffness scale shows as a factor of sqrt(2) or more either way).
-    mesh, par, x, ref = setup.mesh_at_rest(TRADITIONAL, "coarse", FEOptions())
+    # only below 2 / omega_max of the assembled mesh. At rest (Q = 0) the true critical step
+    # is 1.52 (fine) to 1.69 (coarse) times the estimate: the hoop term in L and the lumped
+    # mass make it conservative. ballfe.TSSFAC_MAX (1.4) rests on that ratio being above
+    # 1.5, and the default step (1.2) must stay at or below 0.8 of critical, the margin
+    # LS-DYNA's default (0.9 of an estimate that is itself below critical) keeps. Below 2.5:
+    # a wrong mass or stiffness scale shows as a factor of sqrt(2) or more.
+    b = load_ball(ball)
+    mesh, par, x, ref = setup.mesh_at_rest(b, level, FEOptions())
     estimate = setup.stable_step(x, mesh.elements, ref, par)
-    true = setup.critical_step(x, mesh.elements, ref, par,
-                               mesh.lumped_mass(TRADITIONAL.mass_kg), mesh.axis)
-    assert 1.2 < true / estimate < 2.5
+    ratio = setup.critical_step(x, mesh.elements, ref, par, mesh.lumped_mass(b.mass_kg),
+                                mesh.axis) / estimate
+    assert 1.5 < ratio < 2.5
+    assert TSSFAC_MAX < ratio
+    assert FEOptions().tssfac / ratio <= 0.8
 
 
 def test_repeated_impacts_share_set_up_the_kernel_leaves_alone() -> None:

@@ -166,9 +166,9 @@ def test_mesh_refinement_under_one_percent() -> None:
 
 
 def test_time_step_refinement_under_one_percent() -> None:
-    # Half the stable-step fraction (0.85 -> 0.425): the hit speed moves by < 1 %.
+    # Half the step (tssfac 1.2 -> 0.6 element estimates): the hit speed moves by < 1 %.
     bat = load_bat("ash")
     a = bat_impact(bat, BALL, 0.70, 22.0, 27.0).hit_speed_m_s
     b = bat_impact(bat, BALL, 0.70, 22.0, 27.0,
-                   options=ballfe.FEOptions(tssfac=0.425)).hit_speed_m_s
+                   options=ballfe.FEOptions(tssfac=0.6)).hit_speed_m_s
     assert a == pytest.approx(b, rel=0.01)

@@ -1,16 +1,17 @@
-"""The ball mesh's true stable step against the step the solver takes, and what a larger one costs.
+"""The ball mesh's true stable step against the step the solver takes, and what the step costs.
 
     python tools/ball_stable_step.py            # coarse, default and fine meshes
 
 Per mesh: the element estimate (ballfe_setup.stable_step), the true critical step of
 central differences at rest (ballfe_setup.critical_step, 2 / omega_max of the lumped
-M^-1 K) and the fraction of it the default step (tssfac 0.85 of the estimate) is. Then the
-discretisation error of the step against the mesh's: bat impacts (traditional ball,
-22 m/s swing, 27 m/s pitch) at tssfac 0.6, 0.85, 0.95 and 1.0 on the default mesh, and
-the default mesh against the fine one at 0.85. Each tssfac twice: as FEOptions sizes the
-contact springs (k = penalty_scale m / dt0^2, so a larger step makes them softer), and with
-penalty_scale scaled by (tssfac / 0.85)^2 so that k stays the default's: the second is the
-time integration's own error, the first adds the contact's change of stiffness.
+M^-1 K) and the fraction of it the default step (FEOptions.tssfac element estimates) is.
+Then the discretisation error of the step against the mesh's: bat impacts (traditional
+ball) at tssfac 0.3 (the converged reference), 0.6, 0.85 (the default until issue 14), 1.0
+and 1.2 (the default; with the default springs FEOptions allows no more) on the default
+mesh, and the default mesh against the fine one. Each tssfac twice: with the contact
+springs sized on FEOptions.penalty_tssfac (0.85, whatever the step: the time integration's
+own error), and sized on the step itself (penalty_tssfac = tssfac, k ~ 1 / dt^2, as
+before the two were decoupled: a larger step then also makes the contact softer).
 """
 
 from __future__ import annotations
@@ -21,8 +22,10 @@ from solver.ballfe import FEOptions
 from solver.bat import load_bat
 from solver.batimpact import bat_impact
 
-TSSFACS = (0.6, 0.85, 0.95, 1.0)
-IMPACTS = (("ash", 0.70), ("ash", 0.55), ("aluminum", 0.70))
+TSSFACS = (0.6, 0.85, 1.0, 1.2)
+CONVERGED = 0.3
+IMPACTS = (("ash", 0.70, 22.0, 27.0), ("ash", 0.55, 22.0, 27.0), ("aluminum", 0.70, 22.0, 27.0),
+           ("aluminum", 0.45, 40.0, 40.0))
 
 
 def steps_of_the_meshes() -> None:
@@ -40,24 +43,24 @@ def steps_of_the_meshes() -> None:
 
 
 def step_against_mesh_error() -> None:
-    """Print hit speed and COR at each tssfac against the default-vs-fine mesh change."""
+    """Print hit speed and COR at each tssfac against a converged run and the mesh change."""
     ball = load_ball("traditional")
-    for name, loc in IMPACTS:
+    for name, loc, swing, pitch in IMPACTS:
         bat = load_bat(name)
-        base = bat_impact(bat, ball, loc, 22.0, 27.0)
-        fine = bat_impact(bat, ball, loc, 22.0, 27.0, mesh="fine")
-        print(f"{name} at {loc * 1e3:.0f} mm: default mesh vs fine, hit speed "
+        ref = bat_impact(bat, ball, loc, swing, pitch, options=FEOptions(tssfac=CONVERGED))
+        base = bat_impact(bat, ball, loc, swing, pitch)
+        fine = bat_impact(bat, ball, loc, swing, pitch, mesh="fine")
+        print(f"{name} at {loc * 1e3:.0f} mm, {swing:g}/{pitch:g} m/s: tssfac {CONVERGED} "
+              f"{ref.steps} steps, hit speed {ref.hit_speed_m_s:.5f} m/s; default mesh vs fine "
               f"{base.hit_speed_m_s / fine.hit_speed_m_s - 1:+.2e}, COR {base.cor - fine.cor:+.5f}")
-        default = FEOptions()
         for tss in TSSFACS:
-            r = bat_impact(bat, ball, loc, 22.0, 27.0, options=FEOptions(tssfac=tss))
-            same_k = FEOptions(tssfac=tss,
-                               penalty_scale=default.penalty_scale * (tss / default.tssfac)**2)
-            k = bat_impact(bat, ball, loc, 22.0, 27.0, options=same_k)
-            print(f"   tssfac {tss:4.2f}: {r.steps:5d} steps, hit speed {r.hit_speed_m_s:.5f} m/s"
-                  f" ({r.hit_speed_m_s / base.hit_speed_m_s - 1:+.2e} against 0.85), COR "
-                  f"{r.cor:.5f}; the default's contact stiffness: "
-                  f"{k.hit_speed_m_s / base.hit_speed_m_s - 1:+.2e}")
+            r = bat_impact(bat, ball, loc, swing, pitch, options=FEOptions(tssfac=tss))
+            soft = bat_impact(bat, ball, loc, swing, pitch,
+                              options=FEOptions(tssfac=tss, penalty_tssfac=tss))
+            print(f"   tssfac {tss:4.2f}: {r.steps:5d} steps, against {CONVERGED}: hit speed "
+                  f"{r.hit_speed_m_s / ref.hit_speed_m_s - 1:+.2e}, omega "
+                  f"{r.omega_after_rad_s / ref.omega_after_rad_s - 1:+.2e}; springs sized on "
+                  f"the step: hit speed {soft.hit_speed_m_s / ref.hit_speed_m_s - 1:+.2e}")
 
 
 if __name__ == "__main__":

@@ -38,6 +38,10 @@ BATS = ("ash", "aluminum", "reinforced")
 LOCATIONS_MM = (450.0, 550.0, 650.0, 750.0, 850.0)
 SPEEDS = ((22.0, 27.0), (30.0, 40.0))  # (swing, pitch) m/s: the demo's and a hard BBCOR-like hit
 DEFAULT_MESH = (("ash", 700.0), ("aluminum", 700.0), ("aluminum", 500.0))
+# The file holds impacts at the step the solver took before the step rose to 1.2 element
+# estimates: that rise is a change of discretisation, not of arithmetic, and is guarded by
+# its own test (tests/test_solver_step.py); this file guards the arithmetic, at 0.85.
+WRITTEN_TSSFAC = 0.85
 
 
 def cases() -> list[dict[str, Any]]:
@@ -56,16 +60,25 @@ def cases() -> list[dict[str, Any]]:
     return out
 
 
+def written_step() -> Any:
+    """The FE options at the step the file was written at (tssfac 0.85 of the element
+    estimate, the contact springs sized on it), on the code before or after the step rose."""
+    from solver.ballfe import FEOptions
+
+    return FEOptions(tssfac=WRITTEN_TSSFAC)
+
+
 def run_case(case: dict[str, Any], ulps: int = 0) -> dict[str, float]:
-    """The guarded quantities of one case (SI units; the wall's hit speed is its rebound);
-    ulps moves the ball's speed (the pitch, or the wall speed) by that many ulp."""
+    """The guarded quantities of one case (SI units; the wall's hit speed is its rebound)
+    at the file's step; ulps moves the ball's speed (the pitch, or the wall) that many ulp."""
     from solver.ball import load_ball
 
     ball = load_ball("traditional")
+    options = written_step()
     if case["kind"] == "wall":
         from solver.wall import wall_impact
 
-        w = wall_impact(ball, _nudged(case["speed"], ulps), mesh=case["mesh"])
+        w = wall_impact(ball, _nudged(case["speed"], ulps), mesh=case["mesh"], options=options)
         return {"hit_speed_m_s": w.rebound_m_s, "omega_after_rad_s": 0.0,
                 "impulse_N_s": float(np.trapezoid(w.force_N, w.t_s)),
                 "peak_force_N": w.peak_force_N, "pivot_reaction_max_N": 0.0,
@@ -80,7 +93,7 @@ def run_case(case: dict[str, Any], ulps: int = 0) -> dict[str, float]:
 
         bat = dataclasses.replace(bat, barrel_model="ring")
     r = bat_impact(bat, ball, case["location_mm"] * 1e-3, case["swing"],
-                   _nudged(case["pitch"], ulps), mesh=case["mesh"])
+                   _nudged(case["pitch"], ulps), mesh=case["mesh"], options=options)
     return {"hit_speed_m_s": r.hit_speed_m_s, "omega_after_rad_s": r.omega_after_rad_s,
             "impulse_N_s": float(np.trapezoid(r.force_N, r.t_s)),
             "peak_force_N": r.peak_force_N, "pivot_reaction_max_N": r.pivot_reaction_max_N,
