@@ -21,8 +21,18 @@ import math
 import numba
 import numpy as np
 
+# The Maxwell helpers are compiled in every process that compiles a kernel calling them,
+# never loaded from numba's cache. A cached callee comes back as object code, which its
+# caller can only call, not inline: element_update compiled in a process that had loaded
+# them from the cache (one that had called them alone before) was another, non-inlined
+# machine code whose impacts differed from a fresh compile's by 1-2 ulp, and the first
+# process to compile element_update wrote that variant into the cache for all the others.
+# Uncached, they are inlined the same way whatever the cache holds; a cached caller holds
+# their code, so loading it compiles nothing (tests/test_solver_kernelcache.py).
+CALLEES_UNCACHED = ("maxwell_coefficients", "maxwell_update", "maxwell_dissipation_rate")
 
-@numba.njit(cache=True, nogil=True)
+
+@numba.njit(cache=False, nogil=True)  # see CALLEES_UNCACHED
 def maxwell_coefficients(beta_per_s: float, dt_s: float) -> tuple[float, float]:
     """(decay, phi) of one step dt (s) for decay rate beta (1/s); both -> 1 as beta dt -> 0."""
     x = beta_per_s * dt_s
@@ -35,13 +45,13 @@ def maxwell_coefficients(beta_per_s: float, dt_s: float) -> tuple[float, float]:
     return decay, phi
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=False, nogil=True)  # see CALLEES_UNCACHED
 def maxwell_update(h: float, de: float, decay: float, phi: float) -> float:
     """Arm strain after a step: old arm strain h, strain increment de over the step (-)."""
     return decay * h + phi * de
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=False, nogil=True)  # see CALLEES_UNCACHED
 def maxwell_dissipation_rate(h_sq: float, g0_pa: float, ginf_pa: float, beta_per_s: float) -> float:
     """Power dissipated by the arm's dashpot (W/m^3) for h:h = h_sq (tensor contraction)."""
     return 2.0 * (g0_pa - ginf_pa) * beta_per_s * h_sq

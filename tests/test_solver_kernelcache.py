@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from solver.kernelcache import folder_name, kernel_sources, sources_digest
 
 KERNEL = ("from numba import njit\n"
@@ -59,3 +61,50 @@ def test_numba_s_code_settings_name_the_folder_too(tmp_path: Path) -> None:
     assert folder_name(tree, {"NUMBA_OPT": "0"}) != folder_name(tree, {"NUMBA_BOUNDSCHECK": "1"})
     assert folder_name(tree, {"NUMBA_DEBUG_CACHE": "1", "NUMBA_CACHE_DIR": "/x", "HOME": "/"}) \
         == plain == sources_digest(tree)[:20]  # existing folders stay valid
+
+
+# An impact's outputs as text, run by a fresh interpreter: `solver` imported first, so BLAS
+# keeps to one thread as in every batrig process.
+_IMPACT = ("import solver\n"
+           "from solver.ball import load_ball\nfrom solver.bat import load_bat\n"
+           "from solver.batimpact import bat_impact\n"
+           "r = bat_impact(load_bat('ash'), load_ball('traditional'), 0.7, 22.0, 27.0,"
+           " mesh='coarse')\n"
+           "print(repr(r.hit_speed_m_s), repr(r.peak_force_N), r.force_N.tobytes().hex())\n")
+_CALLEES = ("from solver.viscoelastic import maxwell_coefficients, maxwell_update,"
+            " maxwell_dissipation_rate\n"
+            "maxwell_coefficients(1.0, 1e-6); maxwell_update(0.1, 0.2, 0.3, 0.4)\n"
+            "maxwell_dissipation_rate(0.1, 2.0, 1.0, 3.0)\n")
+
+
+def _fresh_python(code: str, cache: Path) -> str:
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["XDG_CACHE_HOME"] = str(cache)
+    env["LOCALAPPDATA"] = str(cache)
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=600, check=True)
+    return done.stdout
+
+
+def test_the_maxwell_helpers_are_never_loaded_from_the_cache() -> None:
+    """Their dispatchers cache nothing, so a caller always compiles with their code inline."""
+    from solver import viscoelastic
+
+    for name in viscoelastic.CALLEES_UNCACHED:
+        assert type(getattr(viscoelastic, name)._cache).__name__ == "NullCache", name
+
+
+@pytest.mark.slow
+def test_an_impact_does_not_depend_on_what_the_cache_held_before(tmp_path: Path) -> None:
+    """An impact compiled after its callees were cached alone equals one compiled at once.
+
+    With the Maxwell helpers cached, element_update compiled in a later process called
+    them as object code and gave impacts 1-2 ulp off; three cold compiles (~1 min)."""
+    at_once = _fresh_python(_IMPACT, tmp_path / "a")
+    _fresh_python(_CALLEES, tmp_path / "b")
+    after_callees = _fresh_python(_IMPACT, tmp_path / "b")
+    assert after_callees == at_once

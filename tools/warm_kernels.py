@@ -1,16 +1,16 @@
-"""Compile the solver's numba kernels in this one process before the test workers start.
+"""Compile the project's numba kernels in this one process before the test workers start.
 
-`make test` runs this first. Without it the two pytest workers and the processes their tests
-start compile the kernels of a cold cache concurrently, and the cache keeps whichever copy
-was written last. In a clean clone those copies were seen to differ: a later process
-loaded an `element_update` whose results were 1-2 ulp from those of a fresh compile in a
-single process (hit speed 34.34098502102508 against the golden 34.34098502102506), and the
-golden session and the serial-against-pool comparison of a wall impact failed.
-The two copies came from the same source, numba and CPU, and the cause is not known.
-Compiled here, in the order a study worker compiles them, every test process loads the
-same machine code. The golden short session then compiles the machine's kernels (plant,
-devices, log), so that their compile time (a cold session's first minute) does not fall
-inside the tests that time a session or interrupt it.
+`make test` runs this first, so that the two pytest workers and the processes their tests
+start load compiled kernels instead of each compiling its own copy of a cold cache: the
+compiles are paid once, and the golden short session compiles the machine's kernels
+(plant, devices, log) so that their compile time (a cold session's first minute) does not
+fall inside the tests that time a session or interrupt it.
+
+It was added for a second reason, now removed at its source: in a clean clone one process
+loaded an `element_update` whose impacts were 1-2 ulp off a fresh compile's. That copy had
+been compiled by a process that had loaded the Maxwell helpers it calls from the cache, as
+object code it cannot inline (solver/viscoelastic.py, CALLEES_UNCACHED: they are no longer
+cached); tests/test_solver_kernelcache.py reproduces it.
 """
 
 from __future__ import annotations
