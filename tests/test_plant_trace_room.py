@@ -10,7 +10,13 @@ import pytest
 
 from machine.config.machine import load_machine
 from machine.plant.drive import DriveChunk
-from machine.plant.plant import TRACE_ROOM_ADVANCES, Plant, PlantChunk, frozen
+from machine.plant.plant import (
+    TRACE_ROOM_ADVANCES,
+    TRACE_ROOM_MAX_STEPS,
+    Plant,
+    PlantChunk,
+    frozen,
+)
 from solver.bat import load_bat
 
 
@@ -42,6 +48,50 @@ def test_quiet_chunks_keep_their_own_traces_as_the_parts_make_them() -> None:
         assert np.array_equal(c.drive.t_ns, drive.t_ns)
         assert np.array_equal(c.drive.rows, drive.rows)
         assert np.array_equal(c.pitcher.rows, wheels.rows)
+
+
+def test_a_long_advance_has_arrays_of_its_own_and_leaves_the_shared_blocks_small() -> None:
+    """A long quiet advance (Rig.step_to far ahead) gets arrays of exactly its size; the
+    1 ms advances after it share blocks of at most TRACE_ROOM_ADVANCES x TRACE_ROOM_MAX_STEPS
+    rows, not slices of the long one's block (which each of them kept alive before: 134 MiB
+    after a 1 s advance). Every chunk's numbers are still the parts' own, to the bit,
+    across the sizes that share and those that do not."""
+    plant, parts = _plant(), _plant()
+    limit = TRACE_ROOM_ADVANCES * TRACE_ROOM_MAX_STEPS
+    dt = plant.dt_ns
+    t = 0
+    for n in (50, 1000, 50, 50, TRACE_ROOM_MAX_STEPS, TRACE_ROOM_MAX_STEPS + 1, 50, 7):
+        assert plant.drive.quiet and plant.pitcher.quiet  # the fused kernel's case
+        t += n * dt
+        c = plant.advance_to(t)
+        for a in (c.drive.t_ns, c.drive.rows, c.pitcher.rows):
+            assert a.shape[0] == n
+            block = a if a.base is None else a.base
+            if n > TRACE_ROOM_MAX_STEPS:
+                assert block is a  # its own, exactly n rows
+            else:
+                assert block.shape[0] <= limit
+        drive, wheels = parts.drive.advance_to(t), parts.pitcher.advance_to(t)
+        assert np.array_equal(c.drive.t_ns, drive.t_ns)
+        assert np.array_equal(c.drive.rows, drive.rows)
+        assert np.array_equal(c.pitcher.rows, wheels.rows)
+
+
+def test_the_fused_kernel_refuses_arrays_shorter_than_the_advance() -> None:
+    """advance_quiet writes n = len(times) rows unchecked by numba: rows or wheel rows of
+    another length are refused before a sub-step is written."""
+    plant = _plant()
+    room = plant._trace_room
+    for short in (1, 2):  # the drive's rows, then the wheels'
+
+        def shorter(n: int, short: int = short) -> tuple:
+            arrays = list(room(n))
+            arrays[short] = arrays[short][: n - 1]
+            return tuple(arrays)
+
+        plant._trace_room = shorter  # type: ignore[method-assign]
+        with pytest.raises(ValueError, match="advance_quiet: rows"):
+            plant.advance_to(1_000_000)
 
 
 def test_frozen_gives_what_the_dataclass_init_gives() -> None:

@@ -30,9 +30,16 @@ from .pitcher import Pitcher, PitcherChunk
 from .plant_kernel import advance_quiet
 from .positioner import Positioner
 
-# Quiet advances whose traces one allocation holds (Plant._trace_room): ~140 kB for 16
-# advances of 50 sub-steps, under malloc's threshold for mapping fresh pages each time.
+# Quiet advances whose traces one block of three arrays holds (Plant._trace_room): three
+# allocations for 16 advances, not for each. 16 of the session's 1 ms advances (50 sub-steps,
+# 176 B each) are ~140 kB in all, each array under glibc's 128 KiB threshold for mapping fresh
+# pages (the drive's rows, the largest, 94 KiB).
 TRACE_ROOM_ADVANCES = 16
+# Only advances of up to this many sub-steps share a block; a longer one gets arrays of its
+# own, exactly its size (its kernel's work, ~0.4 us a sub-step, > 25 us, dwarfs the ~1 us
+# the three allocations cost). So a chunk keeps at most 16 x 64 rows alive (~180 kB, the
+# drive's rows 120 KiB: still under that threshold), not a slice of a long advance's block.
+TRACE_ROOM_MAX_STEPS = 64
 
 _T = TypeVar("_T")
 _new = object.__new__
@@ -198,8 +205,11 @@ class Plant:
 
     def _trace_room(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Arrays for the times and traces of an advance of n sub-steps, never handed out
-        before: the next rows of blocks made for TRACE_ROOM_ADVANCES advances at a time (a
-        chunk's arrays keep their block alive while the chunk lives; no chunk's change)."""
+        before: for n up to TRACE_ROOM_MAX_STEPS the next rows of blocks made for
+        TRACE_ROOM_ADVANCES such advances at a time (a chunk's arrays keep their block alive
+        while the chunk lives; no chunk's change), else arrays of exactly n rows."""
+        if n > TRACE_ROOM_MAX_STEPS:
+            return np.empty(n, np.int64), np.empty((n, dk.N_TRACE)), np.empty((n, pk.N_TRACE))
         at = self._room_at
         times, rows, wrows = self._room
         if at + n > times.shape[0]:

@@ -31,8 +31,14 @@ def advance_quiet(y: np.ndarray, p: np.ndarray, dt: float, spool: float, target:
     (n, drive_kernel.N_TRACE) and wrows (n, pitcher_kernel.N_TRACE), every entry; returns
     the final spool position and what stop_arrivals returns (n_far, n_home, far, home).
     The caller hands in the arrays: three arrays made and returned here cost ~2 us a
-    call, more than the Python that makes room for them (Plant._trace_room)."""
+    call, more than the Python that makes room for them (Plant._trace_room). Numba checks
+    no index: arrays of other shapes (onto: at least 2 n) are refused here, not written
+    past."""
     n = times.shape[0]
+    if (rows.shape[0] != n or rows.shape[1] != dk.N_TRACE or wrows.shape[0] != n
+            or wrows.shape[1] != pk.N_TRACE or onto.shape[0] < 2 * n):
+        raise ValueError("advance_quiet: rows (n, drive N_TRACE), wrows (n, pitcher N_TRACE) "
+                         "and onto (>= 2 n) for n = len(times)")
     for i in range(n):
         times[i] = t0_ns + (i + 1) * dt_ns  # substeps.step_offsets, added to t0_ns
     s = dk.advance(y, p, dt, spool, target, rate, np.zeros(n), p_set, rows)
