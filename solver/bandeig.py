@@ -59,6 +59,7 @@ def band_product(band: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     return out.T
 
 
+# No caller in the package: the reference batmodal._pinned is tested against, to the bit.
 def sub_band(band: np.ndarray, dofs: np.ndarray) -> np.ndarray:
     """Lower band of A[dofs][:, dofs] (dofs ascending), A symmetric given by its lower band
     (band[j, d] = A[j + d, j]); as wide as band (leaving DOFs out narrows no entry past it)."""
@@ -73,6 +74,8 @@ def sub_band(band: np.ndarray, dofs: np.ndarray) -> np.ndarray:
     return out
 
 
+# No caller in the package (bat_modal solves its bands): the dense-pencil entry the tests
+# drive band_eigenpairs and its dense fallbacks through, and batmodal._hoop_modes' reference.
 def lowest_eigenpairs(k: np.ndarray, m: np.ndarray, count: int,
                       dofs: np.ndarray | None = None,
                       apart: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ import numpy as np
 from .bandeig import band_eigenpairs, band_product, lower_band
 from .bat import Bat
 from .beam import BeamModel, location_beam
+from .errors import ModelError
 from .grip import Grip
 from .hoop import HoopMode, Ring, barrel_ring, ring_at
 from .shell import BarrelShell, Cylinder, barrel_cylinder, barrel_span, shell_modes
@@ -32,7 +33,8 @@ SWING_POINT_FROM_END_M = 0.150  # swing speed is measured 6 in from the barrel e
 # maps; K and M over all DOFs, ~0.6 MB more, only if asked for).
 CACHE_SIZE = 32
 # The ring hoop's DOF sits between w and theta of the contact node: the beam's couplings
-# across it (half-bandwidth 3) reach one diagonal further.
+# across it (half-bandwidth 3) reach one diagonal further. lower_band gathers no diagonal
+# past this one (a test holds every catalogue bat's ring pencil to it).
 HOOP_BANDWIDTH = 4
 
 
@@ -163,9 +165,14 @@ def bat_modal(bat: Bat, location_m: float, n_modes: int = 60, n_elements: int = 
     """Pinned (or gripped) beam (+ hoop) modes of a bat for an impact at location_m (m).
 
     The model is built once per (bat, location, n_modes, n_elements, grip) in a process and
-    then shared: its arrays are read-only.
+    then shared: its arrays are read-only. A location off the bat (not 0 to its length) is
+    refused with a ModelError.
     """
-    return _bat_modal(bat, float(location_m), int(n_modes), int(n_elements), grip)
+    loc = float(location_m)
+    if not 0.0 <= loc <= bat.length_m:  # NaN too
+        raise ModelError(f"impact location {loc * 1e3!r} mm is off the bat '{bat.name}': "
+                         f"use 0 to {bat.length_m * 1e3:g} mm from the knob")
+    return _bat_modal(bat, loc, int(n_modes), int(n_elements), grip)
 
 
 @lru_cache(maxsize=CACHE_SIZE)
@@ -300,17 +307,23 @@ def _hoop_modes(k_full: np.ndarray, m_full: np.ndarray, count: int, free: np.nda
     vectors (over free), solved on its band: the hoop's DOF (the last) is coupled only to w
     at the contact, so it is solved next to that DOF (half-bandwidth 4), not at the end (a
     full band)."""
-    place = np.arange(len(free), dtype=float)
-    place[-1] = np.searchsorted(free, contact_w) + 0.5
-    order = np.argsort(place)
+    order, dofs = _hoop_order(free, contact_w)
     # bandeig.lowest_eigenpairs' bands of these DOFs, gathered at the width the hoop's
     # place gives them (band_eigenpairs drops a diagonal that is zero in both).
-    dofs = free[order].astype(np.int64)
     vals, banded = band_eigenpairs(lower_band(k_full, HOOP_BANDWIDTH, dofs),
                                    lower_band(m_full, HOOP_BANDWIDTH, dofs), count)
     vecs = np.empty_like(banded)
     vecs[order] = banded
     return vals, vecs
+
+
+def _hoop_order(free: np.ndarray, contact_w: int) -> tuple[np.ndarray, np.ndarray]:
+    """The order the hoop's pencil is solved in (positions into free, the hoop's DOF, the
+    last, moved to just after the contact's w) and those DOFs (int64)."""
+    place = np.arange(len(free), dtype=float)
+    place[-1] = np.searchsorted(free, contact_w) + 0.5
+    order = np.argsort(place)
+    return order, free[order].astype(np.int64)
 
 
 def barrel_shell(bat: Bat, location_m: float) -> BarrelShell:

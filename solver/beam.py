@@ -10,8 +10,10 @@ section over the element (flexibilities averaged for EI and kGA, masses for rhoA
 from __future__ import annotations
 
 from bisect import bisect_left, bisect_right
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -58,6 +60,10 @@ class BeamModel:
         """Sum K and M (N/m ..., kg ...) into the leading (2n, 2n) blocks of k and m, zeros
         there: their entries as K and M have them, without K and M being made."""
         n = len(self.x)
+        for name, a in (("k", k), ("m", m)):
+            if a.ndim != 2 or min(a.shape) < 2 * n:
+                raise ValueError(f"add_to: {name} of shape {a.shape} is smaller than the "
+                                 f"model's (2n, 2n) = {(2 * n, 2 * n)}")
         _summed(n, self.k_el, k[: 2 * n, : 2 * n])
         self._with_masses(_summed(n, self.m_el, m[: 2 * n, : 2 * n]), 2)
 
@@ -105,6 +111,9 @@ _MASS_PATTERN = np.array([[0, 1, 2, 3], [1, 4, 5, 6], [2, 5, 0, 7], [3, 6, 7, 4]
 # Up to this many elements (a location's one or two) the element matrices are made on floats,
 # element by element, by the same operations: no array calls for each value.
 SCALAR_ELEMENTS = 4
+# Up to this many nodes' band rows (a location's edit: the two or three nodes of its one or
+# two fresh elements) are summed on floats (_band_rows), the same sums.
+SCALAR_NODES = 4
 
 
 def element_stiffnesses(length: np.ndarray, ei: np.ndarray, kga: np.ndarray) -> np.ndarray:
@@ -113,10 +122,12 @@ def element_stiffnesses(length: np.ndarray, ei: np.ndarray, kga: np.ndarray) -> 
     return _per_element(_stiffness_values, _STIFFNESS_PATTERN, length, cube, ei, kga)
 
 
-def _per_element(values, pattern: np.ndarray, *columns: np.ndarray) -> np.ndarray:  # noqa: ANN001
-    """(ne, 4, 4) matrices from values(*columns)' distinct entries placed by pattern: on
-    floats element by element for a location's few elements, else on whole arrays."""
-    if len(columns[0]) <= SCALAR_ELEMENTS:
+def _per_element(values: Callable[..., list[Any]], pattern: np.ndarray,
+                 *columns: np.ndarray) -> np.ndarray:
+    """(ne, 4, 4) matrices from values(*columns)' distinct entries (a list of floats, or of
+    arrays) placed by pattern: on floats element by element for a location's few elements,
+    else on whole arrays (also for none: an empty (0, 4, 4))."""
+    if 0 < len(columns[0]) <= SCALAR_ELEMENTS:
         rows = [values(*e) for e in zip(*(c.tolist() for c in columns), strict=True)]
         return np.array(rows)[:, pattern]
     return np.stack(values(*columns), axis=-1)[:, pattern]
@@ -168,10 +179,37 @@ def _mass_values(L, rho_a, rho_i, p):  # noqa: N803, ANN001, ANN202 - floats or 
             mt * t22 + mr * r22, -d03, mt * t24 + mr * r24, -d01]
 
 
+# An extra point (an impact location) this close (m) to a node every mesh has (an end, the
+# pivot, a point mass) is moved onto that node. Between the two, an element of length l
+# would raise the pencil's largest eigenvalue as 1/l^2 (shear: ~kGA / (rhoA l^2)), and with
+# it the eigen-solvers' error, eps lambda_max: the bat's lowest modes moved by 4e-5 at
+# l = 10 um (aluminum's end), 1e-3-0.3 at 1 um-0.1 um, 0 Hz below. The move shifts the
+# contact by at most this much, its mode shapes' value there by < 2e-4 (relative, measured
+# at the barrel's end); 10 um keeps both errors below ~1e-4, and lies far inside any grid
+# spacing the mesh is used with (0.3 h is 2.7 mm at 96 elements).
+SNAP_M = 1e-5
+
+
 def node_positions(bat: Bat, n_elements: int = 96, extra: tuple[float, ...] = ()) -> np.ndarray:
-    """Nodes (m): a uniform grid over the bat plus the pivot, point masses and extra points."""
+    """Nodes (m): a uniform grid over the bat plus the pivot, point masses and extra points
+    (an extra point within SNAP_M of the ends, the pivot or a point mass taken as it)."""
+    fixed = _fixed_nodes(bat)
+    extra = tuple(_snapped(p, fixed) for p in extra)
     _, must, keep = _grid_and_must(bat, n_elements, extra)
     return np.unique(np.concatenate([keep, must, [0.0, bat.length_m]]))
+
+
+def _fixed_nodes(bat: Bat) -> tuple[float, ...]:
+    """The points (m) every mesh of the bat has as nodes: its ends, pivot and point masses."""
+    return (0.0, bat.length_m, bat.pivot_m, *(p.x_m for p in bat.point_masses))
+
+
+def _snapped(point: float, fixed: tuple[float, ...]) -> float:
+    """point (m), or the first of the fixed nodes within SNAP_M of it (see SNAP_M)."""
+    for f in fixed:
+        if abs(point - f) <= SNAP_M:
+            return f
+    return point
 
 
 def _grid_and_must(bat: Bat, n_elements: int,
@@ -204,25 +242,11 @@ def element_properties(bat: Bat, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarr
             element_masses(lengths, rho_a, rho_i, phi))
 
 
-def assemble(bat: Bat, x_nodes: np.ndarray, base: BeamModel | None = None) -> BeamModel:
+def assemble(bat: Bat, x_nodes: np.ndarray) -> BeamModel:
     """The bat's beam on nodes x (m), with its point masses: element properties and
-    matrices now, the global K and M (and bands) when asked for.
-
-    base: a model of the same bat on other nodes; the elements the two meshes share are
-    taken from it instead of being integrated again (an impact location's mesh differs
-    from the uniform one in the one or two elements around it).
-    """
-    a, b = x_nodes[:-1], x_nodes[1:]
-    if base is None:
-        ei, kga, k_el, m_el = element_properties(bat, a, b)
-    else:
-        j = np.minimum(np.searchsorted(base.x, a), len(base.x) - 2)
-        fresh = np.flatnonzero((base.x[j] != a) | (base.x[j + 1] != b))
-        ei, kga, k_el, m_el = (base.EI[j], base.kGA[j], base.k_el[j], base.m_el[j])
-        if len(fresh):
-            for whole, part in zip((ei, kga, k_el, m_el),
-                                   element_properties(bat, a[fresh], b[fresh]), strict=True):
-                whole[fresh] = part
+    matrices now, the global K and M (and bands) when asked for (location_beam: a
+    location's mesh edited from the uniform one)."""
+    ei, kga, k_el, m_el = element_properties(bat, x_nodes[:-1], x_nodes[1:])
     masses = tuple((int(np.argmin(np.abs(x_nodes - p.x_m))), p.mass_kg)
                    for p in bat.point_masses)
     return BeamModel(x_nodes, ei, kga, k_el, m_el, masses)
@@ -231,7 +255,13 @@ def assemble(bat: Bat, x_nodes: np.ndarray, base: BeamModel | None = None) -> Be
 def _summed(n: int, blocks: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """The (2n, 2n) sum of the (n - 1, 4, 4) element blocks (element e's at DOF 2e), made in
     out (zeros) if given."""
+    # The strided views below are not bounds-checked: out and blocks must be these shapes.
+    if blocks.shape != (max(n - 1, 0), 4, 4):
+        raise ValueError(f"_summed: blocks of shape {blocks.shape} for {n} nodes: "
+                         f"need {(max(n - 1, 0), 4, 4)}")
     out = np.zeros((2 * n, 2 * n)) if out is None else out
+    if out.shape != (2 * n, 2 * n):
+        raise ValueError(f"_summed: out of shape {out.shape}: need {(2 * n, 2 * n)}")
     s0, s1 = out.strides
     # A global entry gets at most two elements' terms, and a + b == b + a, so adding the
     # even elements' blocks, then the odd ones' (neither set overlapping itself: each is one
@@ -258,7 +288,7 @@ def _band_rows(blocks: np.ndarray, first: int, last: int) -> np.ndarray:
     added to 0 in either order (a + b == b + a), as _summed adds them.
     """
     ne = len(blocks)
-    if last - first < SCALAR_ELEMENTS:  # a location's few nodes: the same sums on floats
+    if last - first + 1 <= SCALAR_NODES:  # a location's few nodes: the same sums on floats
         return _few_band_rows(blocks, first, last)
     out = np.zeros((last - first + 1, 2, 4))
     right = blocks[first:min(last + 1, ne)]  # element k of node k, while there is one
@@ -311,16 +341,18 @@ def _node_at(xs: list[float], x: np.ndarray, point: float) -> int:
 
 
 @lru_cache(maxsize=UNIFORM_BATS)
-def _uniform_edit(bat: Bat,
-                  n_elements: int) -> tuple[BeamModel, list[float], list[bool], float]:
+def _uniform_edit(bat: Bat, n_elements: int) -> tuple[BeamModel, list[float], list[bool], float,
+                                                      tuple[float, ...]]:
     """uniform_beam, its nodes (m, a list), which of them are grid points alone (an extra
-    point within the threshold drops them; the pivot, point masses and ends stay), and that
-    threshold (m): node_positions' own values, made once per bat (one look-up a location)."""
+    point within the threshold drops them; the pivot, point masses and ends stay), that
+    threshold (m) and the nodes an extra point is moved onto (_snapped): node_positions' own
+    values, made once per bat (one look-up a location)."""
     grid, must, keep = _grid_and_must(bat, n_elements, ())
     base = uniform_beam(bat, n_elements)
     fixed = np.concatenate([must, [0.0, bat.length_m]])
     removable = np.isin(base.x, keep) & ~np.isin(base.x, fixed)
-    return base, base.x.tolist(), removable.tolist(), float(0.3 * grid[1])
+    return (base, base.x.tolist(), removable.tolist(), float(0.3 * grid[1]),
+            _fixed_nodes(bat))
 
 
 def location_beam(bat: Bat, n_elements: int, location_m: float) -> BeamModel:
@@ -331,8 +363,8 @@ def location_beam(bat: Bat, n_elements: int, location_m: float) -> BeamModel:
     integrated, only their nodes' rows of the bands are summed again (as _banded sums them:
     two terms an entry, a + b == b + a), the rest is the uniform model's, copied.
     """
-    base, nodes, removable, threshold = _uniform_edit(bat, n_elements)
-    loc = float(location_m)
+    base, nodes, removable, threshold, fixed = _uniform_edit(bat, n_elements)
+    loc = _snapped(float(location_m), fixed)
     pos = bisect_left(nodes, loc)
     # node_positions drops a grid point unless its distance to every must point (here only
     # the location is new) exceeds the threshold: the same test on the same floats.
@@ -342,8 +374,8 @@ def location_beam(bat: Bat, n_elements: int, location_m: float) -> BeamModel:
     start = min([pos, *drop])
     stop = max([pos + (pos < len(nodes) and nodes[pos] == loc), *(k + 1 for k in drop)])
     mid = sorted({*(nodes[k] for k in range(start, stop) if k not in drop), loc})
-    if mid == nodes[start:stop]:
-        return base
+    if mid == nodes[start:stop]:  # the location is a node already
+        return _sharing(base)
     xs = nodes[:start] + mid + nodes[stop:]
     x = np.array(xs)
     shift = len(x) - len(nodes)
@@ -377,6 +409,15 @@ def location_beam(bat: Bat, n_elements: int, location_m: float) -> BeamModel:
         model.__dict__[name] = _read_only(np.concatenate(
             [old[: 2 * first], local, old[2 * (last + 1 - shift):]]))
     return model
+
+
+def _sharing(model: BeamModel) -> BeamModel:
+    """A model of its own over model's arrays (read-only: shared) and bands, so that what is
+    kept on it later (K, M: ~0.6 MB) is not kept on model (a cached one) too."""
+    model.k_band, model.m_band  # noqa: B018 - made on model (its edits read them too)
+    copy = BeamModel(model.x, model.EI, model.kGA, model.k_el, model.m_el, model.point_masses)
+    copy.__dict__.update(model.__dict__)  # its fields and what it has made: the same arrays
+    return copy
 
 
 def modes(

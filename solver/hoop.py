@@ -85,9 +85,3 @@ def ring_at(location_m: float, ring: Ring) -> HoopMode | None:
     m_seen = ring.mass_kg / phi**2
     omega = ring.omega_rad_s
     return HoopMode(m_seen, m_seen * omega**2, omega / (2.0 * math.pi), phi, (x_a, x_b))
-
-
-def hoop_mode(location_m: float, x: np.ndarray, d: np.ndarray, t: np.ndarray,
-              modulus_pa: float, density: float) -> HoopMode | None:
-    """The hoop mode at an impact point, from the bat's d(x), t(x) tables (m); None if off it."""
-    return ring_at(location_m, barrel_ring(x, d, t, modulus_pa, density))

@@ -166,13 +166,17 @@ def shell_modes(location_m: float, barrel: tuple[float, float], cylinder: Cylind
     return BarrelShell(cylinder, barrel, tuple(modes))
 
 
+# One row of _mode_table: n, m, axial wavenumber, axial and circumferential sincs, Hz, kg.
+_ModeRow = tuple[int, int, float, float, float, float, float]
+
+
 @lru_cache(maxsize=64)
-def _mode_table(cylinder: Cylinder, patch_m: float) -> tuple[tuple, ...]:
+def _mode_table(cylinder: Cylinder, patch_m: float) -> tuple[_ModeRow, ...]:
     """What shell_modes needs of each (n, m) mode below MAX_FREQ_HZ, whatever the impact
     point: n, m, the axial wavenumber (1/m), the patch's axial and circumferential sincs,
     the frequency (Hz) and the generalised mass (kg)."""
     r, length = cylinder.radius_m, cylinder.length_m
-    table = []
+    table: list[_ModeRow] = []
     for n in range(N_RANGE[0], N_RANGE[1] + 1):
         around = _sinc(n * patch_m / r)
         for m in range(1, M_MAX + 1):

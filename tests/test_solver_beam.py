@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,6 +13,8 @@ from solver.bandeig_kernels import half_bandwidth
 from solver.bat import load_bat
 from solver.beam import (
     SCALAR_ELEMENTS,
+    SNAP_M,
+    _summed,
     assemble,
     bending_frequencies,
     element_masses,
@@ -107,24 +110,19 @@ def test_mass_matrix_carries_the_bat_mass() -> None:
 
 @pytest.mark.parametrize("name", ["ash", "aluminum"])
 def test_a_locations_mesh_from_the_uniform_one_is_assembled_to_the_bit(name: str) -> None:
-    """assemble(base=uniform_beam) copies the uniform mesh's elements and integrates only the
-    location's run again: K, M, their bands and the element arrays are those of a whole
+    """location_beam edits the uniform mesh (copies its elements, integrates only the
+    location's run again): K, M, their bands and the element arrays are those of a whole
     assembly, to the bit, at a point inside an element, on a grid node,
     near one (which the mesh then drops), at the pivot and at the barrel's end; aluminum has
     point masses at the knob and the end cap."""
     bat = load_bat(name)
-    base = uniform_beam(bat, 96)
     h = bat.length_m / 96
-    for loc in (0.6123, 70 * h, 70 * h + 0.2 * h, bat.pivot_m, bat.length_m - 0.1 * h):
-        x = node_positions(bat, 96, extra=(loc,))
-        patched, whole = assemble(bat, x, base=base), assemble(bat, x)
-        for a, b in ((patched.K, whole.K), (patched.M, whole.M), (patched.EI, whole.EI),
-                     (patched.kGA, whole.kGA), (patched.k_el, whole.k_el),
-                     (patched.m_el, whole.m_el)):
-            assert np.array_equal(a, b), loc
+    for loc in (0.6123, 70 * h, 70 * h + 0.2 * h, bat.pivot_m, bat.length_m - 0.1 * h,
+                bat.length_m - 1e-7, bat.pivot_m + 1e-9, bat.length_m - 2 * SNAP_M):
+        whole = assemble(bat, node_positions(bat, 96, extra=(loc,)))
         # The bands the modes are solved on are K's and M's own entries, to the bit.
-        assert np.array_equal(patched.k_band, lower_band(whole.K, 3))
-        assert np.array_equal(patched.m_band, lower_band(whole.M, 3))
+        assert np.array_equal(whole.k_band, lower_band(whole.K, 3))
+        assert np.array_equal(whole.m_band, lower_band(whole.M, 3))
         assert half_bandwidth(whole.K, np.arange(len(whole.K))) == 3
         # location_beam edits the uniform model (its nodes, elements and band rows): the
         # same model, bands included, to the bit.
@@ -193,3 +191,90 @@ def test_a_cached_modal_models_beam_is_read_only(name: str) -> None:
         assert not arr.flags.writeable, field
         with pytest.raises(ValueError, match="read-only"):
             arr.flat[0] = 0.0
+
+
+def test_no_elements_give_empty_matrices() -> None:
+    """element_stiffnesses and element_masses of no elements: (0, 4, 4), not an error."""
+    e = np.zeros(0)
+    assert element_stiffnesses(e, e, e).shape == (0, 4, 4)
+    assert element_masses(e, e, e, e).shape == (0, 4, 4)
+
+
+def test_an_array_smaller_than_the_model_is_refused_not_written_past() -> None:
+    """add_to and _summed sum through strided views that numpy does not bounds-check: an
+    array smaller than (2n, 2n) is refused with its shape named, and nothing around the
+    view it was (a corner of a larger array) is written."""
+    beam = uniform_beam(load_bat("ash"), 96)
+    n = len(beam.x)
+    big_k, big_m = np.zeros((300, 300)), np.zeros((300, 300))
+    with pytest.raises(ValueError, match=r"k of shape \(10, 10\) is smaller than the model's "
+                                         rf"\(2n, 2n\) = \({2 * n}, {2 * n}\)"):
+        beam.add_to(big_k[:10, :10], big_m[:10, :10])
+    with pytest.raises(ValueError, match=r"m of shape \(10, 300\)"):
+        beam.add_to(big_k, big_m[:10])
+    with pytest.raises(ValueError, match=r"out of shape \(10, 10\)"):
+        _summed(n, beam.k_el, big_k[:10, :10])
+    with pytest.raises(ValueError, match=r"blocks of shape"):
+        _summed(n - 1, beam.k_el, big_k[: 2 * n - 2, : 2 * n - 2])
+    assert not big_k.any() and not big_m.any()
+    beam.add_to(big_k, big_m)  # a larger array: its leading block, K's entries
+    assert big_k[: 2 * n, : 2 * n].tobytes() == beam.K.tobytes() and not big_k[2 * n:].any()
+
+
+def _fresh(name: str) -> object:
+    """A catalogue bat under a name of its own: caches keyed by the bat start empty for it."""
+    bat = load_bat(name)
+    return dataclasses.replace(bat, name=f"{bat.name}-uncached")
+
+
+def test_a_location_on_a_node_leaves_the_kept_uniform_model_as_it_was() -> None:
+    """At a location that is a node already (a grid point, the pivot), bat_modal's beam is a
+    model of its own over the uniform one's arrays (the same numbers, no copies), so that
+    the K and M its K_full makes (~0.6 MB) are not kept on the cached uniform model."""
+    from solver.batmodal import bat_modal
+
+    bat = _fresh("ash")
+    base = uniform_beam(bat, 96)
+    for loc in (float(base.x[70]), bat.pivot_m):
+        modal = bat_modal(bat, loc, 10)
+        assert modal.beam is not base and modal.beam.x is base.x and modal.beam.k_el is base.k_el
+        modal.K_full, modal.M_full  # noqa: B018 - made and kept on the modal's beam
+        assert "K" in modal.beam.__dict__ and "M" in modal.beam.__dict__
+        assert "K" not in base.__dict__ and "M" not in base.__dict__
+
+
+@pytest.mark.parametrize(("name", "where"), [("ash", "end"), ("aluminum", "end"),
+                                             ("aluminum", "end cap"), ("ash", "pivot")])
+def test_a_location_next_to_a_kept_node_is_that_node(name: str, where: str) -> None:
+    """A location within SNAP_M of a node every mesh keeps (the barrel's end, a point mass,
+    the pivot) is that node: no sliver element between the two (at 0.1 um from the end it
+    moved ash's f2 from 117.5 Hz to 98.5 Hz, at 1 nm every mode to 0 Hz). The beam-only
+    modes are then the node's own, to the bit; a location 2 SNAP_M away keeps its node."""
+    from solver.batmodal import bat_modal
+
+    bat = dataclasses.replace(load_bat(name), barrel_model="none")  # the beam alone
+    node = {"end": bat.length_m, "pivot": bat.pivot_m,
+            "end cap": next((p.x_m for p in bat.point_masses if p.name == "end cap"), None)}[where]
+    at = bat_modal(bat, node, 10)
+    for d in (1e-7, -1e-7, 1e-9, SNAP_M):
+        loc = node + d
+        if not 0.0 <= loc <= bat.length_m:
+            continue
+        assert node_positions(bat, 96, extra=(loc,)).tobytes() == at.beam.x.tobytes()
+        near = bat_modal(bat, loc, 10)
+        assert near.beam.x.tobytes() == at.beam.x.tobytes()
+        assert near.omega.tobytes() == at.omega.tobytes()
+        assert near.shapes.tobytes() == at.shapes.tobytes()
+    apart = node - 2 * SNAP_M if where == "end" else node + 2 * SNAP_M
+    assert apart in node_positions(bat, 96, extra=(apart,))
+
+
+@pytest.mark.parametrize("loc", [-1e-3, 0.861, math.nan, math.inf])
+def test_a_location_off_the_bat_is_refused(loc: float) -> None:
+    """bat_modal refuses a location outside 0..length (ash: 860 mm), naming it and the range."""
+    from solver.batmodal import bat_modal
+    from solver.errors import ModelError
+
+    with pytest.raises(ModelError, match=r"impact location .* mm is off the bat 'ash': use 0 "
+                                         r"to 860 mm from the knob"):
+        bat_modal(load_bat("ash"), loc)
