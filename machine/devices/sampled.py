@@ -133,8 +133,7 @@ class SensorBank:
         self._build_frames()
         # what the kernel reports back (sample_chunk: the per-sensor blocks, the earliest
         # next sample, the furthest cursor, the frames made), read in one tolist(): sensor
-        # i's samples this chunk at report[i], its frames made here at report[S + i], its
-        # next Seq after them at report[2 S + i], its first sample time at report[3 S + i]
+        # i's entry of block sk.RP_* at report[sk.RP_* S + i]
         self._report = np.zeros(sk.N_REPORT * len(self.sensors) + 3, dtype=np.int64)
         self.report: list[int] = [0] * (sk.N_REPORT * len(self.sensors))
         self._min_next, self._max_cursor = 0, 0
@@ -232,13 +231,14 @@ class SensorBank:
         flat = self.flat[:rows].tolist()
         report, sensors = self.report, self.sensors
         n = len(sensors)
+        made, seq_next = sk.RP_FRAMES * n, sk.RP_SEQ_NEXT * n  # those blocks' offsets
         push, frame = heapq.heappush, data_frame
         start = 0
         while start < rows:
             i = flat[start][0]
-            stop = start + report[n + i]  # its frames made in this chunk
+            stop = start + report[made + i]  # its frames made in this chunk
             sen = sensors[i]
-            sen._codec.seq = report[2 * n + i]  # the kernel counted the frames on
+            sen._codec.seq = report[seq_next + i]  # the kernel counted the frames on
             box, index, count = sen._outbox, sen._index, sen._count
             fid, dlc, bit_ns = sen._frame_format
             for _, word, t in flat[start:stop] if start or stop < rows else flat:
@@ -301,11 +301,12 @@ class SampledSensor(Device):
             bank.run(chunk)  # which queues the frames of every sensor framed in its kernel
         if self.framed:
             return
-        m = bank.report[self._index]  # its samples in this chunk
+        n = len(bank.sensors)
+        m = bank.report[sk.RP_SAMPLES * n + self._index]  # its samples in this chunk
         if m == 0:
             return
         vals = bank.out[self.rows[0]:self.rows[1], :m]  # with their noise
-        nxt = bank.report[3 * len(bank.sensors) + self._index]  # the first one's time
+        nxt = bank.report[sk.RP_FIRST * n + self._index]  # the first one's time
         # every per_frame samples make a frame, stamped with its newest (sample j of these)
         held = len(self._buf)
         samples = self._buf + vals.T.tolist()

@@ -46,7 +46,11 @@ N_SLOT = 6
 # flat[r]: one frame made here: its sensor, its word (int64 bits) and its ready time (ns)
 FL_SENSOR, FL_WORD, FL_READY = range(3)
 N_FLAT = 3
-N_REPORT = 4  # per-sensor blocks of sample_chunk's report (see there)
+# report[RP_* S + s] (S sensors): sensor s's entry in each per-sensor block of sample_chunk's
+# report: its samples this chunk, its frames made here, its next Seq after them and its first
+# sample's time (ns); the report's last three entries follow the N_REPORT blocks
+RP_SAMPLES, RP_FRAMES, RP_SEQ_NEXT, RP_FIRST = range(4)
+N_REPORT = 4
 # plan[p]: how a signal's value becomes its bits (plc.packing.SignalPlan; exact in float64)
 PL_KIND, PL_SCALE, PL_OFFSET, PL_START, PL_MASK, PL_RAW_LO, PL_RAW_HI = range(7)
 N_PLAN = 7
@@ -250,10 +254,10 @@ def sample_chunk(drive: np.ndarray, pitcher: np.ndarray, t: np.ndarray, t0: int,
         clock[s, CL_STARTED] = 1
         earliest = min(earliest, clock[s, CL_NEXT])
         furthest = max(furthest, clock[s, CL_CURSOR])
-        report[s] = m
-        report[n_s + s] = frame[s, FR_FRAMES]
-        report[2 * n_s + s] = frame[s, FR_SEQ_NEXT]
-        report[3 * n_s + s] = clock[s, CL_FIRST]
+        report[RP_SAMPLES * n_s + s] = m
+        report[RP_FRAMES * n_s + s] = frame[s, FR_FRAMES]
+        report[RP_SEQ_NEXT * n_s + s] = frame[s, FR_SEQ_NEXT]
+        report[RP_FIRST * n_s + s] = clock[s, CL_FIRST]
         if frame[s, FR_PER] > 0:
             for f in range(frame[s, FR_FRAMES]):
                 flat[rows, FL_SENSOR] = s
