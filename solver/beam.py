@@ -182,11 +182,11 @@ def _mass_values(L, rho_a, rho_i, p):  # noqa: N803, ANN001, ANN202 - floats or 
 # An extra point (an impact location) this close (m) to a node every mesh has (an end, the
 # pivot, a point mass) is moved onto that node. Between the two, an element of length l
 # would raise the pencil's largest eigenvalue as 1/l^2 (shear: ~kGA / (rhoA l^2)), and with
-# it the eigen-solvers' error, eps lambda_max: the bat's lowest modes moved by 4e-5 at
-# l = 10 um (aluminum's end), 1e-3-0.3 at 1 um-0.1 um, 0 Hz below. The move shifts the
-# contact by at most this much, its mode shapes' value there by < 2e-4 (relative, measured
-# at the barrel's end); 10 um keeps both errors below ~1e-4, and lies far inside any grid
-# spacing the mesh is used with (0.3 h is 2.7 mm at 96 elements).
+# it the eigen-solvers' error, eps lambda_max: over the catalogue's bats, the lowest modes
+# moved by up to 4e-5 (relative) at l = 11 um, 4e-3 at 1 um, to 0 Hz at 0.1 um. The move
+# shifts the contact by at most this much: the modes' value there changes by ~1e-4 at the
+# barrel's end (relative; up to 9e-4 by the knob, where it is small). 10 um keeps both near
+# 1e-4 and lies far inside any grid spacing the mesh is used with (0.3 h: 2.7 mm at 96).
 SNAP_M = 1e-5
 
 
