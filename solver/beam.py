@@ -347,12 +347,11 @@ def _uniform_edit(bat: Bat, n_elements: int) -> tuple[BeamModel, list[float], li
     point within the threshold drops them; the pivot, point masses and ends stay), that
     threshold (m) and the nodes an extra point is moved onto (_snapped): node_positions' own
     values, made once per bat (one look-up a location)."""
-    grid, must, keep = _grid_and_must(bat, n_elements, ())
+    grid, _, keep = _grid_and_must(bat, n_elements, ())
     base = uniform_beam(bat, n_elements)
-    fixed = np.concatenate([must, [0.0, bat.length_m]])
+    fixed = _fixed_nodes(bat)  # the must points without extras, and the ends
     removable = np.isin(base.x, keep) & ~np.isin(base.x, fixed)
-    return (base, base.x.tolist(), removable.tolist(), float(0.3 * grid[1]),
-            _fixed_nodes(bat))
+    return base, base.x.tolist(), removable.tolist(), float(0.3 * grid[1]), fixed
 
 
 def location_beam(bat: Bat, n_elements: int, location_m: float) -> BeamModel:
