@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import can
 import pytest
 
@@ -58,37 +56,49 @@ def test_replay_exit_status(capsys, tmp_path, log) -> None:
     assert replay(log).mismatches == 0
 
 
+def _listen(group: str, port: int, ready, stop, heard) -> None:
+    """Count the frames on a UDP multicast group until stop is set (a separate process)."""
+    bus = can.Bus(interface="udp_multicast", channel=group, port=port)
+    n = 0
+    try:
+        ready.set()
+        while not stop.is_set():
+            if bus.recv(timeout=0.1) is not None:
+                n += 1
+        while bus.recv(timeout=0.3) is not None:  # what is still in the socket's buffer
+            n += 1
+    finally:
+        bus.shutdown()
+        heard.put(n)
+
+
 def test_realtime_replay_paces_frames_onto_a_bus(capsys, log) -> None:
     # An external tool on the bus hears every recorded field and host frame, at the log's
-    # pace: the playback lasts the log's span (gaps over 1 s skipped), within 10 %.
+    # pace: the playback lasts the log's span (gaps over 1 s skipped), within 10 %. The
+    # tool is another process, as a real one is: a listening thread in this process shared
+    # the GIL with the replay's sender and, with the host loaded, fell behind until the
+    # socket's buffer overflowed (2.2 % of the frames lost twice).
+    import multiprocessing
     import random
-    import threading
 
     from machine.log.read import iter_frames
 
     group = f"239.75.{random.randint(1, 250)}.{random.randint(1, 250)}"
     port = random.randint(44000, 44999)
-    listener = can.Bus(interface="udp_multicast", channel=group, port=port)
-    heard = []
-    stop = threading.Event()
-
-    def listen() -> None:
-        while not stop.is_set():
-            msg = listener.recv(timeout=0.1)
-            if msg is not None:
-                heard.append(msg)
-
-    thread = threading.Thread(target=listen)
-    thread.start()
+    ctx = multiprocessing.get_context("spawn")
+    ready, stop, heard = ctx.Event(), ctx.Event(), ctx.Queue()
+    listener = ctx.Process(target=_listen, args=(group, port, ready, stop, heard))
+    listener.start()
     try:
+        assert ready.wait(60), "the listening process did not start"
         data = run_json(capsys, "replay", str(log), "--realtime", "--interface",
                         "udp_multicast", "--channel", f"{group}:{port}")
     finally:
-        time.sleep(0.3)
         stop.set()
-        thread.join()
-        listener.shutdown()
+        count = heard.get(timeout=30)
+        listener.join(30)
     expected = [m for m in iter_frames(log) if m.channel != "PLC"]
     assert data["frames_sent"] == len(expected)
-    assert len(heard) >= 0.99 * len(expected)  # UDP on loopback: essentially lossless
+    # UDP on loopback drops only what a receiver too slow to drain its buffer loses
+    assert count >= 0.99 * len(expected)
     assert data["wall_s"] == pytest.approx(data["log_span_s"], rel=0.1)

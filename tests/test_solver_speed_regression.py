@@ -10,7 +10,9 @@ fused floating-point work and a different (banded) eigen-solver move results onl
 round-off amplified through the run, so everything is held to 1e-6 relative: the issue's
 bound for hit speed and omega, and it holds for the impulse, peak force, pivot reaction and
 peak stress too. The number of steps is an integer outcome of the same arithmetic and
-must be equal.
+must be equal. The cases run at the step the file was written at (tssfac 0.85,
+tools/impact_golden.WRITTEN_TSSFAC): the default step's rise to 1.2 changes the
+discretisation, not the arithmetic, and tests/test_solver_step.py bounds what it moves.
 """
 
 from __future__ import annotations
