@@ -41,10 +41,11 @@ MAX_CLOSING_M_S = 300.0
 MAX_TIME_S = 0.05
 # The step is tssfac times the smallest element estimate L / c. That estimate is 1.52
 # (fine mesh) to 1.68 (coarse) times below the assembled mesh's true critical step 2 /
-# omega_max (tools/ball_stable_step.py; a test holds the bound), so 1.4 keeps 8 % margin
-# on the finest mesh, and the default 1.2 takes 0.71-0.79 of critical. The contact springs
-# are sized on their own step (penalty_tssfac), so the step does not change the contact's
-# stiffness (k ~ 1 / dt^2 would make a larger step a softer contact).
+# omega_max (tools/ball_stable_step.py; a test holds every mesh above CRITICAL_OVER_ESTIMATE),
+# so 1.4 keeps 7 % margin, and the default 1.2 takes 0.71-0.79 of critical. The contact
+# springs are sized on their own step (penalty_tssfac), so the step does not change the
+# contact's stiffness (k ~ 1 / dt^2 would make a larger step a softer contact).
+CRITICAL_OVER_ESTIMATE = 1.5
 TSSFAC_MAX = 1.4
 
 
@@ -73,15 +74,19 @@ class FEOptions:
                                  f"(0, {TSSFAC_MAX:g}]")
         if not 0.0 < self.penalty_scale <= 1.0:
             raise ModelError(f"FEOptions: penalty_scale = {self.penalty_scale!r} must be in (0, 1]")
-        # A spring on a node of mass m is stable alone up to 2 sqrt(m / k); at twice the step
-        # it adds at most (dt / that)^2 = 1/4 to the node's (omega dt / 2)^2, which the
-        # elements hold at or below (TSSFAC_MAX / 1.52)^2 = 0.85: the sum stays below 1.
+        # Central differences are stable while (omega dt / 2)^2 < 1. The elements bring at
+        # most (tssfac / CRITICAL_OVER_ESTIMATE)^2 of it; a spring on a node of mass m adds
+        # k m^-1 dt^2 / 4 = (dt / its own stable step 2 sqrt(m / k))^2 at most: the two
+        # together must stay below 1 (at the defaults 0.64 + 0.25).
         spring_step = 2.0 * self.penalty_tssfac / math.sqrt(self.penalty_scale)
-        if spring_step < 2.0 * self.tssfac * (1.0 - 1e-9):
+        room = 1.0 - (self.tssfac / CRITICAL_OVER_ESTIMATE) ** 2
+        if (self.tssfac / spring_step) ** 2 >= room:
             raise ModelError(
-                f"FEOptions: the contact springs' own stable step, 2 penalty_tssfac / "
-                f"sqrt(penalty_scale) = {spring_step:.3g} element steps, must be at least twice "
-                f"tssfac = {self.tssfac!r}: raise penalty_tssfac or lower penalty_scale"
+                f"FEOptions: tssfac = {self.tssfac!r} with contact springs stable alone to "
+                f"2 penalty_tssfac / sqrt(penalty_scale) = {spring_step:.3g} element steps: "
+                f"the springs must be stable to at least "
+                f"{self.tssfac / math.sqrt(max(room, 1e-300)):.3g} (raise penalty_tssfac or "
+                f"lower penalty_scale, or take a smaller tssfac)"
             )
         for name in ("bulk_linear", "bulk_quadratic", "hourglass_stiffness", "hourglass_viscosity"):
             if not getattr(self, name) >= 0.0:

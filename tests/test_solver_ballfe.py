@@ -13,7 +13,7 @@ from scipy.special import spherical_jn
 from solver import ballfe_element as el
 from solver import ballfe_setup as setup
 from solver.ball import load_ball
-from solver.ballfe import TSSFAC_MAX, FEOptions, hertz_contact, impact
+from solver.ballfe import CRITICAL_OVER_ESTIMATE, TSSFAC_MAX, FEOptions, hertz_contact, impact
 from solver.ballmesh import ball_mesh
 from solver.errors import ModelError, SolverError
 from solver.target import ModalTarget, free_mass, rigid_wall
@@ -260,8 +260,9 @@ def test_element_step_is_below_the_true_critical_step(level: str, ball: str) -> 
     # The step is tssfac times the element estimate L / (Q + sqrt(Q^2 + c^2)); it is stable
     # only below 2 / omega_max of the assembled mesh. At rest (Q = 0) the true critical step
     # is 1.52 (fine) to 1.69 (coarse) times the estimate: the hoop term in L and the lumped
-    # mass make it conservative. ballfe.TSSFAC_MAX (1.4) rests on that ratio being above
-    # 1.5, and the default step (1.2) must stay at or below 0.8 of critical, the margin
+    # mass make it conservative. ballfe.TSSFAC_MAX (1.4) and FEOptions' check of the
+    # springs rest on that ratio being above ballfe.CRITICAL_OVER_ESTIMATE (1.5), and the
+    # default step (1.2) must stay at or below 0.8 of critical, the margin
     # LS-DYNA's default (0.9 of an estimate that is itself below critical) keeps. Below 2.5:
     # a wrong mass or stiffness scale shows as a factor of sqrt(2) or more.
     b = load_ball(ball)
@@ -269,7 +270,7 @@ def test_element_step_is_below_the_true_critical_step(level: str, ball: str) -> 
     estimate = setup.stable_step(x, mesh.elements, ref, par)
     ratio = setup.critical_step(x, mesh.elements, ref, par, mesh.lumped_mass(b.mass_kg),
                                 mesh.axis) / estimate
-    assert 1.5 < ratio < 2.5
+    assert CRITICAL_OVER_ESTIMATE < ratio < 2.5
     assert TSSFAC_MAX < ratio
     assert FEOptions().tssfac / ratio <= 0.8
 

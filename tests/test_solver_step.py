@@ -68,14 +68,27 @@ def test_the_contact_springs_do_not_depend_on_the_step() -> None:
     assert (a.kpen == b.kpen).all()
 
 
+def test_the_largest_step_is_allowed_with_softer_springs() -> None:
+    """TSSFAC_MAX runs with springs sized on a larger step: the bounds leave it usable."""
+    options = FEOptions(tssfac=ballfe.TSSFAC_MAX, penalty_tssfac=1.3, penalty_scale=0.4)
+    run = bat_impact(load_bat("ash"), BALL, 0.70, 22.0, 27.0, options=options)
+    ref = bat_impact(load_bat("ash"), BALL, 0.70, 22.0, 27.0,
+                     options=FEOptions(tssfac=0.3, penalty_tssfac=1.3, penalty_scale=0.4))
+    # the same contact: within the step's error bound of the converged run
+    assert run.hit_speed_m_s == pytest.approx(ref.hit_speed_m_s, rel=STEP_RTOL)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "words"),
     [
         ({"tssfac": 1.5}, "tssfac = 1.5 must be in (0, 1.4]"),
         ({"tssfac": 0.0}, "tssfac = 0.0 must be in (0, 1.4]"),
         ({"penalty_tssfac": 2.0}, "penalty_tssfac = 2.0 must be in (0, 1.4]"),
-        # springs of 1 m / (0.85 L/c)^2 are stable alone to 1.7 estimates: under 2 x 1.3
-        ({"tssfac": 1.3, "penalty_scale": 1.0}, "must be at least twice tssfac = 1.3"),
+        # springs of 1 m / (0.85 L/c)^2 are stable alone to 1.7 estimates; at 1.3 the
+        # elements leave room for springs stable to 2.6 at least
+        ({"tssfac": 1.3, "penalty_scale": 1.0}, "stable to at least 2.6"),
+        # the default springs (2.4) leave TSSFAC_MAX out: it needs springs stable to 3.9
+        ({"tssfac": 1.4}, "stable to at least 3.9"),
     ],
 )
 def test_steps_outside_the_stable_range_are_refused(kwargs: dict, words: str) -> None:
