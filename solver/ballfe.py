@@ -39,21 +39,25 @@ MAX_CLOSING_M_S = 300.0
 # A contact lasts about a millisecond; 50 ms of simulated time (tens of thousands of steps
 # of the default mesh) bounds every run, whatever its inputs.
 MAX_TIME_S = 0.05
-# The step is tssfac times the smallest element estimate L / c. That estimate is 1.52
-# (fine mesh) to 1.68 (coarse) times below the assembled mesh's true critical step 2 /
-# omega_max (tools/ball_stable_step.py; a test holds every mesh above CRITICAL_OVER_ESTIMATE),
-# so 1.4 keeps 7 % margin, and the default 1.2 takes 0.71-0.79 of critical. The contact
-# springs are sized on their own step (penalty_tssfac), so the step does not change the
-# contact's stiffness (k ~ 1 / dt^2 would make a larger step a softer contact).
-CRITICAL_OVER_ESTIMATE = 1.5
-TSSFAC_MAX = 1.4
+# The step is tssfac times the smallest element estimate L / c. At rest that estimate is
+# 1.52 (fine mesh) to 1.69 (coarse) times below the assembled mesh's true critical step
+# 2 / omega_max (tools/ball_stable_step.py), but not in a hard impact: the compressed
+# mesh's tangent stiffens and its ratio falls, to 1.33-1.49 for the traditional ball at
+# 60 m/s and to 1.12-1.26 for the soft synthetic one (measured on deformed meshes
+# mid-impact). 1.2 estimates, stable for the traditional ball, inverted the synthetic
+# ball's elements at 30/40 m/s where 0.3 to 1.1 all ran: the default stays 0.85, and
+# FEOptions budgets for the deformed ratio. The contact springs are sized on their own
+# step (penalty_tssfac), so a step change does not change the contact's stiffness (k ~
+# 1 / dt^2 would make a larger step a softer contact).
+CRITICAL_OVER_ESTIMATE = 1.1
+TSSFAC_MAX = 1.0
 
 
 @dataclass(frozen=True)
 class FEOptions:
     """Numerical knobs of the ball FE; the defaults are the ones the tests defend."""
 
-    tssfac: float = 1.2  # the step over the elements' estimate L / c (-): see TSSFAC_MAX
+    tssfac: float = 0.85  # the step over the elements' estimate L / c (-): see TSSFAC_MAX
     penalty_scale: float = 0.5  # contact spring k = scale * nodal mass / dt_k^2 (LS-DYNA SOFT=1)
     penalty_tssfac: float = 0.85  # dt_k, the step the springs are sized on, over L / c (-)
     bulk_linear: float = 0.06  # LS-DYNA's Q2 default
@@ -77,7 +81,7 @@ class FEOptions:
         # Central differences are stable while (omega dt / 2)^2 < 1. The elements bring at
         # most (tssfac / CRITICAL_OVER_ESTIMATE)^2 of it; a spring on a node of mass m adds
         # k m^-1 dt^2 / 4 = (dt / its own stable step 2 sqrt(m / k))^2 at most: the two
-        # together must stay below 1 (at the defaults 0.64 + 0.25).
+        # together must stay below 1 (at the defaults 0.60 + 0.125).
         spring_step = 2.0 * self.penalty_tssfac / math.sqrt(self.penalty_scale)
         room = 1.0 - (self.tssfac / CRITICAL_OVER_ESTIMATE) ** 2
         if (self.tssfac / spring_step) ** 2 >= room:

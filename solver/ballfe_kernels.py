@@ -51,8 +51,8 @@ TWO_PI = 2.0 * math.pi
 # the first step was set from (dt0) to round-off, above or below it at random: with the bare
 # test limit < dt that round-off cut the step by 5 % at a random step of the flight. 1e-9 is
 # 1e6 above that round-off, and 1e-9 of a step over the limit is nothing against the
-# stability margin the limit keeps (ballfe.TSSFAC_MAX: the default step is at most 0.79
-# of the true critical one).
+# stability margin the limit keeps (the default 0.85 estimates is at most 0.76 of the true
+# critical step, deformed meshes included: see ballfe.CRITICAL_OVER_ESTIMATE).
 STEP_SLACK = 1e-9
 
 

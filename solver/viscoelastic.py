@@ -22,13 +22,13 @@ import numba
 import numpy as np
 
 # The Maxwell helpers are compiled in every process that compiles a kernel calling them,
-# never loaded from numba's cache. A cached callee comes back as object code, which its
-# caller can only call, not inline: element_update compiled in a process that had loaded
-# them from the cache (one that had called them alone before) was another, non-inlined
-# machine code whose impacts differed from a fresh compile's by 1-2 ulp, and the first
-# process to compile element_update wrote that variant into the cache for all the others.
-# Uncached, they are inlined the same way whatever the cache holds; a cached caller holds
-# their code, so loading it compiles nothing (tests/test_solver_kernelcache.py).
+# never loaded from numba's cache. element_update compiled in a process that had loaded
+# them from the cache (one that had called them alone before) came out as other machine
+# code, whose impacts differed from a fresh compile's by 1-2 ulp, and the first process to
+# compile element_update wrote that variant into the cache for all the others. Why numba
+# makes other code then is not known (a reviewer found the helpers inlined in both); that
+# it does not with them uncached is tested (tests/test_solver_kernelcache.py). A cached
+# caller holds their code, so loading it compiles nothing.
 CALLEES_UNCACHED = ("maxwell_coefficients", "maxwell_update", "maxwell_dissipation_rate")
 
 

@@ -57,10 +57,12 @@ def test_replay_exit_status(capsys, tmp_path, log) -> None:
 
 
 def _listen(group: str, port: int, ready, stop, heard) -> None:
-    """Count the frames on a UDP multicast group until stop is set (a separate process)."""
-    bus = can.Bus(interface="udp_multicast", channel=group, port=port)
-    n = 0
+    """Count the frames on a UDP multicast group until stop is set (a separate process);
+    put the count, or -1 if the bus could not be opened, on heard."""
+    n, bus = -1, None
     try:
+        bus = can.Bus(interface="udp_multicast", channel=group, port=port)
+        n = 0
         ready.set()
         while not stop.is_set():
             if bus.recv(timeout=0.1) is not None:
@@ -68,7 +70,9 @@ def _listen(group: str, port: int, ready, stop, heard) -> None:
         while bus.recv(timeout=0.3) is not None:  # what is still in the socket's buffer
             n += 1
     finally:
-        bus.shutdown()
+        if bus is not None:
+            bus.shutdown()
+        ready.set()
         heard.put(n)
 
 
@@ -87,7 +91,8 @@ def test_realtime_replay_paces_frames_onto_a_bus(capsys, log) -> None:
     port = random.randint(44000, 44999)
     ctx = multiprocessing.get_context("spawn")
     ready, stop, heard = ctx.Event(), ctx.Event(), ctx.Queue()
-    listener = ctx.Process(target=_listen, args=(group, port, ready, stop, heard))
+    listener = ctx.Process(target=_listen, args=(group, port, ready, stop, heard),
+                           daemon=True)
     listener.start()
     try:
         assert ready.wait(60), "the listening process did not start"
@@ -95,8 +100,11 @@ def test_realtime_replay_paces_frames_onto_a_bus(capsys, log) -> None:
                         "udp_multicast", "--channel", f"{group}:{port}")
     finally:
         stop.set()
-        count = heard.get(timeout=30)
         listener.join(30)
+        if listener.is_alive():
+            listener.kill()
+    count = heard.get(timeout=5)
+    assert count >= 0, "the listening process could not open the bus"
     expected = [m for m in iter_frames(log) if m.channel != "PLC"]
     assert data["frames_sent"] == len(expected)
     # UDP on loopback drops only what a receiver too slow to drain its buffer loses

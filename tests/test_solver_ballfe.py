@@ -260,19 +260,18 @@ def test_element_step_is_below_the_true_critical_step(level: str, ball: str) -> 
     # The step is tssfac times the element estimate L / (Q + sqrt(Q^2 + c^2)); it is stable
     # only below 2 / omega_max of the assembled mesh. At rest (Q = 0) the true critical step
     # is 1.52 (fine) to 1.69 (coarse) times the estimate: the hoop term in L and the lumped
-    # mass make it conservative. ballfe.TSSFAC_MAX (1.4) and FEOptions' check of the
-    # springs rest on that ratio being above ballfe.CRITICAL_OVER_ESTIMATE (1.5), and the
-    # default step (1.2) must stay at or below 0.8 of critical, the margin
-    # LS-DYNA's default (0.9 of an estimate that is itself below critical) keeps. Below 2.5:
-    # a wrong mass or stiffness scale shows as a factor of sqrt(2) or more.
+    # mass make it conservative. In a hard impact the ratio falls (to 1.12 for the synthetic
+    # ball at 60 m/s: ballfe.CRITICAL_OVER_ESTIMATE), so at rest it must be well above that:
+    # above 1.5, and the default step (0.85) at most 0.6 of critical there. Below 2.5: a
+    # wrong mass or stiffness scale shows as a factor of sqrt(2) or more.
     b = load_ball(ball)
     mesh, par, x, ref = setup.mesh_at_rest(b, level, FEOptions())
     estimate = setup.stable_step(x, mesh.elements, ref, par)
     ratio = setup.critical_step(x, mesh.elements, ref, par, mesh.lumped_mass(b.mass_kg),
                                 mesh.axis) / estimate
-    assert CRITICAL_OVER_ESTIMATE < ratio < 2.5
-    assert TSSFAC_MAX < ratio
-    assert FEOptions().tssfac / ratio <= 0.8
+    assert 1.5 < ratio < 2.5
+    assert TSSFAC_MAX < CRITICAL_OVER_ESTIMATE < ratio
+    assert FEOptions().tssfac / ratio <= 0.6
 
 
 def test_repeated_impacts_share_set_up_the_kernel_leaves_alone() -> None:

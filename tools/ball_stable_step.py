@@ -6,12 +6,12 @@ Per mesh: the element estimate (ballfe_setup.stable_step), the true critical ste
 central differences at rest (ballfe_setup.critical_step, 2 / omega_max of the lumped
 M^-1 K) and the fraction of it the default step (FEOptions.tssfac element estimates) is.
 Then the discretisation error of the step against the mesh's: bat impacts (traditional
-ball) at tssfac 0.3 (the converged reference), 0.6, 0.85 (the default until issue 14), 1.0
-and 1.2 (the default; with the default springs FEOptions allows no more) on the default
-mesh, and the default mesh against the fine one. Each tssfac twice: with the contact
-springs sized on FEOptions.penalty_tssfac (0.85, whatever the step: the time integration's
-own error), and sized on the step itself (penalty_tssfac = tssfac, k ~ 1 / dt^2, as
-before the two were decoupled: a larger step then also makes the contact softer).
+ball) at tssfac 0.3 (the converged reference), 0.6, 0.85 (the default) and 1.0
+(ballfe.TSSFAC_MAX) on the default mesh, and the default mesh against the fine one. Each
+tssfac twice: with the contact springs sized on FEOptions.penalty_tssfac (0.85, whatever
+the step: the time integration's own error), and sized on the step itself (penalty_tssfac
+= tssfac, k ~ 1 / dt^2, as before the two were decoupled: a larger step then also makes
+the contact softer).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from solver.ballfe import FEOptions
 from solver.bat import load_bat
 from solver.batimpact import bat_impact
 
-TSSFACS = (0.6, 0.85, 1.0, 1.2)
+TSSFACS = (0.6, 0.85, 1.0)
 CONVERGED = 0.3
 IMPACTS = (("ash", 0.70, 22.0, 27.0), ("ash", 0.55, 22.0, 27.0), ("aluminum", 0.70, 22.0, 27.0),
            ("aluminum", 0.45, 40.0, 40.0))

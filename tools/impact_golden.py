@@ -38,9 +38,9 @@ BATS = ("ash", "aluminum", "reinforced")
 LOCATIONS_MM = (450.0, 550.0, 650.0, 750.0, 850.0)
 SPEEDS = ((22.0, 27.0), (30.0, 40.0))  # (swing, pitch) m/s: the demo's and a hard BBCOR-like hit
 DEFAULT_MESH = (("ash", 700.0), ("aluminum", 700.0), ("aluminum", 500.0))
-# The file holds impacts at the step the solver took before the step rose to 1.2 element
-# estimates: that rise is a change of discretisation, not of arithmetic, and is guarded by
-# its own test (tests/test_solver_step.py); this file guards the arithmetic, at 0.85.
+# The file holds impacts at the step it was written at, the contact springs sized on the
+# same step, both named here so that a change of the defaults (a discretisation, guarded by
+# tests/test_solver_step.py) leaves this file guarding the arithmetic.
 WRITTEN_TSSFAC = 0.85
 
 
@@ -62,9 +62,14 @@ def cases() -> list[dict[str, Any]]:
 
 def written_step() -> Any:
     """The FE options at the step the file was written at (tssfac 0.85 of the element
-    estimate, the contact springs sized on it), on the code before or after the step rose."""
+    estimate, the contact springs sized on it), on the code before or after the springs got
+    a step of their own (penalty_tssfac)."""
+    import dataclasses
+
     from solver.ballfe import FEOptions
 
+    if "penalty_tssfac" in {f.name for f in dataclasses.fields(FEOptions)}:
+        return FEOptions(tssfac=WRITTEN_TSSFAC, penalty_tssfac=WRITTEN_TSSFAC)
     return FEOptions(tssfac=WRITTEN_TSSFAC)
 
 
