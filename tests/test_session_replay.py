@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import socket
+
 import can
 import pytest
 
@@ -62,6 +64,10 @@ def _listen(group: str, port: int, ready, stop, heard) -> None:
     n, bus = -1, None
     try:
         bus = can.Bus(interface="udp_multicast", channel=group, port=port)
+        # Room for bursts while this process waits for the CPU: 4 MiB asked, which the
+        # kernel caps at net.core.rmem_max (a few hundred frames fit the 208 KiB default).
+        with socket.fromfd(bus.fileno(), socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         n = 0
         ready.set()
         while not stop.is_set():
