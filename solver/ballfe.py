@@ -83,13 +83,14 @@ class FEOptions:
         # k m^-1 dt^2 / 4 = (dt / its own stable step 2 sqrt(m / k))^2 at most: the two
         # together must stay below 1 (at the defaults 0.60 + 0.125).
         spring_step = 2.0 * self.penalty_tssfac / math.sqrt(self.penalty_scale)
+        # > 0: tssfac <= TSSFAC_MAX < CRITICAL_OVER_ESTIMATE, checked above and by a test
         room = 1.0 - (self.tssfac / CRITICAL_OVER_ESTIMATE) ** 2
         if (self.tssfac / spring_step) ** 2 >= room:
             raise ModelError(
                 f"FEOptions: tssfac = {self.tssfac!r} with contact springs stable alone to "
                 f"2 penalty_tssfac / sqrt(penalty_scale) = {spring_step:.3g} element steps: "
                 f"the springs must be stable to at least "
-                f"{self.tssfac / math.sqrt(max(room, 1e-300)):.3g} (raise penalty_tssfac or "
+                f"{self.tssfac / math.sqrt(room):.3g} (raise penalty_tssfac or "
                 f"lower penalty_scale, or take a smaller tssfac)"
             )
         for name in ("bulk_linear", "bulk_quadratic", "hourglass_stiffness", "hourglass_viscosity"):

@@ -91,7 +91,8 @@ def _fresh_python(code: str, cache: Path) -> str:
 
 
 def test_the_maxwell_helpers_are_never_loaded_from_the_cache() -> None:
-    """Their dispatchers cache nothing, so a caller always compiles with their code inline."""
+    """Their dispatchers cache nothing: a caller is always compiled against a fresh compile
+    of them, never against copies loaded from the cache."""
     from solver import viscoelastic
 
     for name in viscoelastic.CALLEES_UNCACHED:
@@ -102,8 +103,8 @@ def test_the_maxwell_helpers_are_never_loaded_from_the_cache() -> None:
 def test_an_impact_does_not_depend_on_what_the_cache_held_before(tmp_path: Path) -> None:
     """An impact compiled after its callees were cached alone equals one compiled at once.
 
-    With the Maxwell helpers cached, element_update compiled in a later process called
-    them as object code and gave impacts 1-2 ulp off; three cold compiles (~1 min)."""
+    With the Maxwell helpers cached, element_update compiled in a later process came out
+    as other machine code and gave impacts 1-2 ulp off; three cold compiles (~1 min)."""
     at_once = _fresh_python(_IMPACT, tmp_path / "a")
     _fresh_python(_CALLEES, tmp_path / "b")
     after_callees = _fresh_python(_IMPACT, tmp_path / "b")

@@ -8,9 +8,9 @@ fall inside the tests that time a session or interrupt it.
 
 It was added for a second reason, now removed at its source: in a clean clone one process
 loaded an `element_update` whose impacts were 1-2 ulp off a fresh compile's. That copy had
-been compiled by a process that had loaded the Maxwell helpers it calls from the cache, as
-object code it cannot inline (solver/viscoelastic.py, CALLEES_UNCACHED: they are no longer
-cached); tests/test_solver_kernelcache.py reproduces it.
+been compiled by a process that had loaded the Maxwell helpers it calls from the cache
+(solver/viscoelastic.py, CALLEES_UNCACHED: they are no longer cached);
+tests/test_solver_kernelcache.py reproduces it.
 """
 
 from __future__ import annotations
