@@ -42,13 +42,15 @@ MAX_TIME_S = 0.05
 # The step is tssfac times the smallest element estimate L / c. At rest that estimate is
 # 1.52 (fine mesh) to 1.69 (coarse) times below the assembled mesh's true critical step
 # 2 / omega_max (tools/ball_stable_step.py), but not in a hard impact: the compressed
-# mesh's tangent stiffens and its ratio falls, to 1.33-1.49 for the traditional ball at
-# 60 m/s and to 1.12-1.26 for the soft synthetic one (measured on deformed meshes
-# mid-impact). 1.2 estimates, stable for the traditional ball, inverted the synthetic
-# ball's elements at 30/40 m/s where 0.3 to 1.1 all ran: the default stays 0.85, and
-# FEOptions budgets for the deformed ratio. The contact springs are sized on their own
-# step (penalty_tssfac), so a step change does not change the contact's stiffness (k ~
-# 1 / dt^2 would make a larger step a softer contact).
+# mesh's tangent stiffens faster than the estimate shrinks, and the ratio falls: on the
+# wall at 30-74 m/s, to 1.30 for the traditional ball and to 1.12 for the soft synthetic
+# one at 70 m/s (tools/ball_deformed_step.py, guarded by tests/test_solver_step.py).
+# 1.2 estimates, stable for the traditional ball, inverted the synthetic ball's elements
+# at 30/40 m/s on the ash bat where 0.3 to 1.1 all ran: the default stays 0.85, and
+# FEOptions budgets for the deformed ratio. With the springs that budget reaches 1 at
+# 1.02 estimates, so TSSFAC_MAX = 1.0 is about the largest step the physics allows. The
+# contact springs are sized on their own step (penalty_tssfac), so a step change does not
+# change the contact's stiffness (k ~ 1 / dt^2 would make a larger step a softer contact).
 CRITICAL_OVER_ESTIMATE = 1.1
 TSSFAC_MAX = 1.0
 
@@ -293,19 +295,25 @@ def _prepared(ball: Ball, mesh: str, opts: FEOptions, w0_m: float) -> _Prepared:
 _DEFAULT_OPTIONS = FEOptions()
 
 
-def impact(
-    ball: Ball,
-    speed_m_s: float,
-    target: ModalTarget,
-    mesh: str = "default",
-    options: FEOptions | None = None,
-) -> ImpactResult:
-    """Ball at speed_m_s (m/s, toward -z) onto a flat target; raises SolverError if it fails.
+@dataclass(frozen=True)
+class _Run:
+    """What one kernel run left: the final arrays (x^n, v, chunked element state, the
+    target's q and qd), the four sample rows, the info vector and the set-up it ran on."""
 
-    The target is a plane perpendicular to z at the contact point: a bat is treated as
-    locally flat. speed_m_s is the ball's speed over the ground; the target's own initial
-    velocity is in its modal rates, and the two must close.
-    """
+    x: np.ndarray
+    v: np.ndarray
+    state: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    bufs: np.ndarray
+    info: np.ndarray
+    prep: _Prepared
+
+
+def _run(ball: Ball, speed_m_s: float, target: ModalTarget, mesh: str,
+         options: FEOptions | None, t_max_s: float | None = None) -> _Run:
+    """One run of the time loop (ballfe_kernels.run_impact) to its end, or to the first step
+    at or past t_max_s (s) if given; failures are left in info, not raised."""
     closing = _approach_speed(ball, speed_m_s, target)
     opts = options or _DEFAULT_OPTIONS
     prep = _prepared(ball, mesh, opts, target.w0_m)
@@ -318,7 +326,7 @@ def impact(
     ctl = np.zeros(kn.N_CTL)
     ctl[kn.C_DT0] = prep.dt0
     ctl[kn.C_TSSFAC] = opts.tssfac
-    ctl[kn.C_T_MAX] = _time_limit(ball, closing, opts)
+    ctl[kn.C_T_MAX] = _time_limit(ball, closing, opts) if t_max_s is None else t_max_s
     ctl[kn.C_RECEDE] = opts.recede_fraction * ball.radius_m
     ctl[kn.C_QUIET] = opts.quiet_steps
 
@@ -355,6 +363,78 @@ def impact(
         *bufs,
         info,
     )
+    return _Run(x, v, state, q, qd, bufs, info, prep)
+
+
+def _unchunked_state(state: np.ndarray, ne: int) -> np.ndarray:
+    """(ne, N_STATE) element state (Cbar RR, ZZ, TT, RZ, then the Maxwell arm strain h) of
+    the kernel's chunked (chunk, column, element) array, in one copy."""
+    nc = state.shape[0]
+    return np.ascontiguousarray(state.reshape(nc, el.N_STATE, el.CHUNK)
+                                .transpose(0, 2, 1).reshape(nc * el.CHUNK, -1)[:ne])
+
+
+@dataclass(frozen=True)
+class MeshState:
+    """The ball mesh mid-impact: node coordinates x^n (m), velocities v^(n-1/2) (m/s), each
+    element's Cbar and Maxwell arm strain (-), at time t_s (s) after the start."""
+
+    t_s: float
+    x: np.ndarray  # (nn, 2)
+    v: np.ndarray  # (nn, 2)
+    cbar: np.ndarray  # (ne, 4)
+    hist: np.ndarray  # (ne, 4)
+    dt_min_s: float  # the smallest step the run had taken by then (s)
+
+
+def state_at(ball: Ball, speed_m_s: float, target: ModalTarget, t_s: float,
+             mesh: str = "default", options: FEOptions | None = None) -> MeshState:
+    """The mesh at the first step at or past t_s (s) of an impact (as impact() runs it);
+    ModelError if the impact is over by then, SolverError if it failed before."""
+    if not (isinstance(t_s, int | float) and math.isfinite(t_s) and t_s > 0.0):
+        raise ModelError(f"state_at: t = {t_s!r} s must be a finite time > 0")
+    run = _run(ball, speed_m_s, target, mesh, options, min(float(t_s), MAX_TIME_S))
+    status = int(run.info[kn.I_STATUS])
+    if status == 0:
+        raise ModelError(f"state_at: the impact was over at {run.info[kn.I_TIME] * 1e3:.3f} ms, "
+                         f"before t = {t_s * 1e3:.3f} ms")
+    if status not in (2, 4):  # 2 and 4: stopped at the time asked for
+        _raise_on_failure(ball, float(speed_m_s), run.info)
+    flat = _unchunked_state(run.state, run.prep.grid.n_elements)
+    return MeshState(float(run.info[kn.I_TIME]), run.x, run.v, flat[:, :4].copy(),
+                     flat[:, 4:].copy(), float(run.info[kn.I_DT_MIN]))
+
+
+def deformed_steps(ball: Ball, speed_m_s: float, target: ModalTarget, t_s: float,
+                   mesh: str = "default") -> tuple[float, float]:
+    """(true critical step s, element estimate s) of the mesh at t_s (s) of an impact at the
+    default options: ballfe_setup.critical_step and stable_step on state_at's state."""
+    opts = _DEFAULT_OPTIONS
+    state = state_at(ball, speed_m_s, target, t_s, mesh, opts)
+    prep = _prepared(ball, mesh, opts, target.w0_m)
+    grid, cells = prep.grid, (state.cbar, state.hist)
+    estimate = setup.stable_step(state.x, grid.elements, prep.ref, prep.par, state.v, cells)
+    true = setup.critical_step(state.x, grid.elements, prep.ref, prep.par, prep.mass,
+                               grid.axis, cells)
+    return true, estimate
+
+def impact(
+    ball: Ball,
+    speed_m_s: float,
+    target: ModalTarget,
+    mesh: str = "default",
+    options: FEOptions | None = None,
+) -> ImpactResult:
+    """Ball at speed_m_s (m/s, toward -z) onto a flat target; raises SolverError if it fails.
+
+    The target is a plane perpendicular to z at the contact point: a bat is treated as
+    locally flat. speed_m_s is the ball's speed over the ground; the target's own initial
+    velocity is in its modal rates, and the two must close.
+    """
+    run = _run(ball, speed_m_s, target, mesh, options)
+    speed, info, prep = float(speed_m_s), run.info, run.prep
+    x, v, state, q, qd, bufs = run.x, run.v, run.state, run.q, run.qd, run.bufs
+    grid, inputs = prep.grid, prep.kernel_inputs
     if info[kn.I_STATUS] != 0.0:
         _raise_on_failure(ball, speed, info)
 
@@ -362,11 +442,8 @@ def impact(
     t_s, force, vel, surf = bufs[:, :n].copy()
     mass, m_ball = prep.mass, prep.m_ball
     v_com = 2.0 * math.pi * float(mass @ v[:, 1]) / m_ball
-    # The Maxwell arms' history (the state's last four of N_STATE columns), unchunked in one
-    # copy: (chunk, column, element) -> (element, column).
-    nc = state.shape[0]
-    hist = np.ascontiguousarray(state.reshape(nc, el.N_STATE, el.CHUNK)[:, 4:, :]
-                                .transpose(0, 2, 1).reshape(nc * el.CHUNK, -1)[:ne])
+    # The Maxwell arms' history: the state's last four of N_STATE columns.
+    hist = np.ascontiguousarray(_unchunked_state(state, grid.n_elements)[:, 4:])
     strain = 2.0 * math.pi * el.stored_energy(x, grid.elements, inputs.ref, hist, inputs.par)
     return ImpactResult(
         t_s=t_s,

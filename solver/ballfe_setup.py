@@ -98,13 +98,17 @@ def fresh_state(n_elements: int) -> tuple[np.ndarray, np.ndarray]:
     return cbar, np.zeros((n_elements, 4))
 
 
-def stable_step(nodes: np.ndarray, elements: np.ndarray, ref: np.ndarray, par: np.ndarray) -> float:
-    """Smallest element step (s) of the ball at rest, from the kernel itself."""
+def stable_step(nodes: np.ndarray, elements: np.ndarray, ref: np.ndarray, par: np.ndarray,
+                velocities: np.ndarray | None = None,
+                state: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+    """Smallest element step (s) the time loop would take the limit from: of the ball at rest,
+    or at nodes moving at velocities (nn, 2) (m/s) with element state (cbar, hist)."""
     nn = nodes.shape[0]
-    cbar, hist = fresh_state(elements.shape[0])
-    _, dt, _ = el.element_forces(
-        nodes, np.zeros((nn, 2)), 0.0, elements, ref, cbar, hist, par, np.zeros((nn, 2))
-    )
+    cbar, hist = fresh_state(elements.shape[0]) if state is None else (
+        state[0].copy(), state[1].copy())
+    v = np.zeros((nn, 2)) if velocities is None else velocities
+    _, dt, _ = el.element_forces(nodes, v, 0.0, elements, ref, cbar, hist, par,
+                                 np.zeros((nn, 2)))
     return float(dt)
 
 
@@ -115,13 +119,16 @@ def critical_step(
     par: np.ndarray,
     mass: np.ndarray,
     axis: np.ndarray,
+    state: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> float:
-    """True critical step 2 / omega_max (s) of central differences on the ball at rest.
+    """True critical step 2 / omega_max (s) of central differences on the ball at rest, or
+    deformed to nodes with element state (cbar, hist) (ballfe.state_at).
 
     omega_max^2 is the largest eigenvalue of M^-1/2 K M^-1/2, K the kernel's own tangent
-    by central differences of its forces (hourglass stiffness included), M the lumped mass
+    by central differences of its forces (hourglass stiffness included; the Maxwell arms
+    glassy, as over a step much shorter than their relaxation), M the lumped mass
     (kg/rad, (nn,)), r fixed on the axis nodes: what stable_step's element estimate
-    L / c bounds from below.
+    L / c bounds from below. The contact springs are not in K (FEOptions budgets for them).
     """
     from scipy.sparse.linalg import LinearOperator, eigsh
 
@@ -134,13 +141,14 @@ def critical_step(
     # difference (1e-16 of forces of size K 1e-9) stays 1e-7 of it.
     h = 1e-9 * float(np.ptp(nodes))
     f = np.zeros((nn, 2))
+    start = fresh_state(elements.shape[0]) if state is None else state
 
     def force(du: np.ndarray) -> np.ndarray:
         d = np.zeros(2 * nn)
         d[idx] = du
-        cbar, hist = fresh_state(elements.shape[0])
+        # dt_prev = 0: the state stays where it is, the forces are its response to du alone
         el.element_forces(nodes + d.reshape(nn, 2), np.zeros((nn, 2)), 0.0, elements, ref,
-                          cbar, hist, par, f)
+                          start[0].copy(), start[1].copy(), par, f)
         return f.ravel()[idx].copy()
 
     def matvec(u: np.ndarray) -> np.ndarray:

@@ -105,3 +105,53 @@ def test_the_largest_step_runs_with_the_default_springs() -> None:
                      options=FEOptions(tssfac=ballfe.TSSFAC_MAX))
     ref = bat_impact(b, BALL, 0.70, 22.0, 27.0, mesh="coarse", options=CONVERGED)
     assert run.hit_speed_m_s == pytest.approx(ref.hit_speed_m_s, rel=STEP_RTOL)
+
+
+@pytest.mark.parametrize(("ball", "speed", "fraction", "measured"), [
+    ("traditional", 74.0, 1.5, 1.304),  # the traditional ball's lowest (30-74 m/s)
+    ("synthetic", 70.0, 1.0, 1.122),  # the lowest of both (tools/ball_deformed_step.py)
+])
+def test_the_deformed_mesh_keeps_the_ratio_the_step_budget_assumes(
+    ball: str, speed: float, fraction: float, measured: float
+) -> None:
+    """Mid-impact, the true critical step over the element estimate stays at or above
+    CRITICAL_OVER_ESTIMATE, the ratio FEOptions' stability budget is built on."""
+    # The ratio is 1.5-1.7 at rest and falls as the compressed mesh stiffens; the hardest
+    # wall impacts that run (the synthetic ball inverts an element at 74 m/s) give the two
+    # lowest. Should the element or the estimate change so that it falls below the budget,
+    # the default step would no longer be known to be stable: this test says so.
+    from solver.target import rigid_wall
+
+    b = load_ball(ball)
+    run = ballfe.impact(b, speed, rigid_wall())
+    t_peak = float(run.t_s[run.force_N.argmax()])
+    true, estimate = ballfe.deformed_steps(b, speed, rigid_wall(), fraction * t_peak)
+    assert true / estimate >= ballfe.CRITICAL_OVER_ESTIMATE
+    # The measurement the constant's comment quotes, to its three decimals: both are
+    # deterministic (eigsh to 1e-8), so a drift means the model moved
+    assert true / estimate == pytest.approx(measured, abs=1e-3)
+
+
+def test_the_state_before_contact_is_the_ball_at_rest() -> None:
+    """deformed_steps before the ball touches gives the steps of the mesh at rest."""
+    from solver import ballfe_setup as setup
+    from solver.target import rigid_wall
+
+    # 0.1 us into the flight the ball has only translated (its 0.07 mm gap takes 2.4 us at
+    # 30 m/s): its steps are the resting mesh's, to round-off in the coordinates.
+    true, estimate = ballfe.deformed_steps(BALL, 30.0, rigid_wall(), 1e-7)
+    mesh, par, x, ref = setup.mesh_at_rest(BALL, "default", FEOptions())
+    rest = setup.stable_step(x, mesh.elements, ref, par)
+    assert estimate == pytest.approx(rest, rel=1e-9)
+    assert true == pytest.approx(setup.critical_step(
+        x, mesh.elements, ref, par, mesh.lumped_mass(BALL.mass_kg), mesh.axis), rel=1e-6)
+
+
+def test_state_at_refuses_a_time_it_cannot_reach() -> None:
+    """A time after the impact is over, or not a time, is one clear ModelError."""
+    from solver.target import rigid_wall
+
+    with pytest.raises(ModelError, match="the impact was over at"):
+        ballfe.state_at(BALL, 30.0, rigid_wall(), 0.04)
+    with pytest.raises(ModelError, match="must be a finite time > 0"):
+        ballfe.state_at(BALL, 30.0, rigid_wall(), -1.0)
