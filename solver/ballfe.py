@@ -418,6 +418,7 @@ def deformed_steps(ball: Ball, speed_m_s: float, target: ModalTarget, t_s: float
                                grid.axis, cells)
     return true, estimate
 
+
 def impact(
     ball: Ball,
     speed_m_s: float,
