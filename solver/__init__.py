@@ -10,10 +10,12 @@ from typing import TYPE_CHECKING, Any
 # The linear algebra here is small (a ~200-DOF banded eigenproblem per impact location, the
 # response's products): a multithreaded BLAS gains nothing on it (it turned the former 6 ms
 # dense eigh into 100-400 ms on a loaded 2-core machine) and makes last bits depend on the
-# thread count. One thread unless
-# the user asked otherwise; effective only if set before numpy is first imported.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+# thread count. One thread unless the user set OPENBLAS/OMP/MKL_NUM_THREADS: the defaults
+# pin only a BLAS that loads after this line, so where numpy loaded first the entry points
+# hold it to one thread at run time instead (blas.py).
+from . import blas  # the standard library only: it runs before the solver loads numpy
+
+blas.pin_environment()
 
 # Compiled kernels are cached by their sources, callees included (see kernelcache).
 from .kernelcache import key_cache_by_sources  # noqa: E402

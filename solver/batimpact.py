@@ -19,6 +19,7 @@ from .ball import Ball
 from .bat import Bat
 from .batmodal import BatModal, bat_modal, swing_omega
 from .batresponse import bat_response, swing_target
+from .blas import single_threaded
 from .errors import ModelError
 from .grip import Grip
 from .pivotfilter import DEFAULT_CUTOFF_HZ, check_cutoff, lowpass_peak
@@ -148,6 +149,7 @@ def _free_nodes(modal: BatModal) -> np.ndarray:
     return free
 
 
+@single_threaded
 def bat_impact(
     bat: Bat,
     ball: Ball,

@@ -21,6 +21,7 @@ import numpy as np
 from .bandeig import band_eigenpairs, band_product, lower_band
 from .bat import Bat
 from .beam import BeamModel, location_beam
+from .blas import single_threaded
 from .errors import ModelError
 from .grip import Grip
 from .hoop import HoopMode, Ring, barrel_ring, ring_at
@@ -160,6 +161,7 @@ def swing_omega(bat: Bat, swing_speed_m_s: float) -> float:
     return swing_speed_m_s / (bat.length_m - SWING_POINT_FROM_END_M - bat.pivot_m)
 
 
+@single_threaded
 def bat_modal(bat: Bat, location_m: float, n_modes: int = 60, n_elements: int = 96,
               grip: Grip | None = None) -> BatModal:
     """Pinned (or gripped) beam (+ hoop) modes of a bat for an impact at location_m (m).

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.linalg
 
 from .bat import Bat
+from .blas import single_threaded
 from .section import gauss_points_between, section
 
 
@@ -419,6 +420,7 @@ def _sharing(model: BeamModel) -> BeamModel:
     return copy
 
 
+@single_threaded
 def modes(
     model: BeamModel, pinned_at: float | tuple[float, ...] | None = None, n_modes: int | None = None
 ) -> Modes:

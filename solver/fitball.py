@@ -29,6 +29,7 @@ import numpy as np
 
 from .ball import Ball
 from .ballfe import FEOptions, impact
+from .blas import single_threaded
 from .errors import ModelError, SolverError
 from .fields import read_input
 from .target import rigid_wall
@@ -115,6 +116,7 @@ def _half_rise(t: np.ndarray, f: np.ndarray) -> float:
     return float(np.interp(0.5 * f.max(), [f[i - 1], f[i]], [t[i - 1], t[i]]))
 
 
+@single_threaded
 def fit_ball(
     path: str | Path,
     ball: Ball,
@@ -215,6 +217,7 @@ def _check_targets(speed_m_s: float, cor: float, stiffness_N_m: float) -> None: 
             raise ModelError(f"{name} {value!r} is not allowed: use {allowed}")
 
 
+@single_threaded
 def fit_ball_to_targets(
     ball: Ball,
     speed_m_s: float,

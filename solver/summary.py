@@ -7,6 +7,7 @@ from typing import Any
 from .bat import Bat
 from .beam import assemble, bending_frequencies, node_positions
 from .bend import three_point_bend
+from .blas import single_threaded
 from .catalogue import DATA
 from .fields import read_toml
 from .inertia import mass_properties
@@ -17,6 +18,7 @@ def paper_values() -> dict[str, Any]:
     return read_toml(DATA / "paper.toml")
 
 
+@single_threaded
 def bat_summary(bat: Bat, n_modes: int = 3) -> dict[str, Any]:
     """Mass properties, pendulum period, COP and bending frequencies of a bat."""
     mp = mass_properties(bat)

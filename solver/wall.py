@@ -9,6 +9,7 @@ import numpy as np
 
 from .ball import Ball
 from .ballfe import FEOptions, ImpactResult, impact
+from .blas import single_threaded
 from .errors import ModelError
 from .target import free_mass, rigid_wall
 
@@ -38,6 +39,7 @@ def _positive(name: str, value: object, unit: str) -> float:
     return float(value)
 
 
+@single_threaded
 def wall_impact(
     ball: Ball,
     speed_m_s: float,

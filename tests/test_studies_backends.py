@@ -8,7 +8,6 @@ import sys
 
 import pytest
 
-from machine.studies import blas
 from machine.studies.backends import (
     PINNED_ENV,
     WORKER_MALLOC_ENV,
@@ -24,6 +23,7 @@ from machine.studies.cache import ResultCache
 from machine.studies.errors import ClusterError
 from machine.studies.points import ImpactPoint, WallPoint
 from machine.studies.runner import Runner
+from solver import blas
 from solver.ball import load_ball
 from solver.bat import load_bat
 from solver.errors import ModelError
@@ -192,7 +192,7 @@ def test_unpinned_blas_is_refused(monkeypatch) -> None:
 
 
 def test_a_task_holds_blas_to_one_thread_and_restores_it(serial, monkeypatch) -> None:
-    # threadpoolctl (the dask extra) limits the loaded BLAS at run time: an unpinned
+    # threadpoolctl limits the loaded BLAS at run time: an unpinned
     # environment computes the pinned bits, and the process's own setting comes back after.
     pytest.importorskip("threadpoolctl")
     monkeypatch.setenv("OMP_NUM_THREADS", "4")

@@ -9,8 +9,9 @@ local pool pins its workers through their environment (it must be set before num
 hence when the fork server, or a spawned worker, starts;
 the fork server starts with the first pool, inside its pinned environment); a Dask nanny
 pins its workers by default (distributed's `nanny.pre-spawn-environ`). Every task also
-holds BLAS to one thread itself where threadpoolctl is installed (blas.py), so a worker
-whose environment is not pinned computes the same bits; one that can do neither is refused.
+holds BLAS to one thread itself where threadpoolctl is installed (solver/blas.py), so a
+worker whose environment is not pinned computes the same bits; one that can do neither is
+refused.
 
 The solver's numba kernels release the GIL (`nogil=True`), but the Python around them
 (set-up, the bat's modal solution, pickling) does not: two threads of one Dask worker
@@ -35,9 +36,9 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
+from solver import blas
 from solver.errors import BatrigError
 
-from . import blas
 from .cache import library_versions, solver_version
 from .errors import ClusterError
 from .points import Outcome, Point, evaluate
@@ -82,8 +83,8 @@ def _one_blas_thread() -> Iterator[None]:
             raise ClusterError(
                 f"worker pid {os.getpid()} runs BLAS on several threads ({env}); its numbers "
                 "would differ in the last bits from the local run's: install threadpoolctl "
-                "(batrig[dask]) or start workers with OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 "
-                "MKL_NUM_THREADS=1 (a Dask nanny does)")
+                "(a batrig dependency) or start workers with OMP_NUM_THREADS=1 "
+                "OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 (a Dask nanny does)")
         yield
 
 
