@@ -412,9 +412,10 @@ def deformed_steps(ball: Ball, speed_m_s: float, target: ModalTarget, t_s: float
     opts = _DEFAULT_OPTIONS
     state = state_at(ball, speed_m_s, target, t_s, mesh, opts)
     prep = _prepared(ball, mesh, opts, target.w0_m)
-    grid, cells = prep.grid, (state.cbar, state.hist)
-    estimate = setup.stable_step(state.x, grid.elements, prep.ref, prep.par, state.v, cells)
-    true = setup.critical_step(state.x, grid.elements, prep.ref, prep.par, prep.mass,
+    # The writable copies: a read-only par would compile element_update a second time.
+    grid, kin, cells = prep.grid, prep.kernel_inputs, (state.cbar, state.hist)
+    estimate = setup.stable_step(state.x, grid.elements, kin.ref, kin.par, state.v, cells)
+    true = setup.critical_step(state.x, grid.elements, kin.ref, kin.par, prep.mass,
                                grid.axis, cells)
     return true, estimate
 

@@ -155,3 +155,16 @@ def test_state_at_refuses_a_time_it_cannot_reach() -> None:
         ballfe.state_at(BALL, 30.0, rigid_wall(), 0.04)
     with pytest.raises(ModelError, match="must be a finite time > 0"):
         ballfe.state_at(BALL, 30.0, rigid_wall(), -1.0)
+
+
+def test_the_deformed_steps_compile_no_second_element_kernel() -> None:
+    """deformed_steps runs the element kernels on the array types impact() compiled them
+    for: a read-only input would compile them again (tens of seconds on a fresh clone)."""
+    from solver import ballfe_element as el
+    from solver.target import rigid_wall
+
+    ballfe.impact(BALL, 30.0, rigid_wall())
+    kernels = (el.element_update, el.element_scatter)
+    before = [len(k.signatures) for k in kernels]
+    ballfe.deformed_steps(BALL, 30.0, rigid_wall(), 2e-4)
+    assert [len(k.signatures) for k in kernels] == before
