@@ -23,6 +23,10 @@ if {numpy_first}:
     import numpy
     import threadpoolctl
     threadpoolctl.threadpool_limits(2)  # the machine has 2 cores
+# machine first, as the test run's own processes: it keys numba's cache by the solver's,
+# machine's and plc's sources (solver/kernelcache.py), the folder tools/warm_kernels.py
+# filled; the solver alone would key another, and compile every kernel again in here.
+import machine
 import solver
 from solver import bat_impact, blas, load_ball, load_bat
 before = blas.thread_counts()
