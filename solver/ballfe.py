@@ -84,7 +84,7 @@ class FEOptions:
         # most (tssfac / CRITICAL_OVER_ESTIMATE)^2 of it; a spring on a node of mass m adds
         # k m^-1 dt^2 / 4 = (dt / its own stable step 2 sqrt(m / k))^2 at most: the two
         # together must stay below 1 (at the defaults 0.60 + 0.125).
-        spring_step = 2.0 * self.penalty_tssfac / math.sqrt(self.penalty_scale)
+        spring_step = self.spring_step()
         # > 0: tssfac <= TSSFAC_MAX < CRITICAL_OVER_ESTIMATE, checked above and by a test
         room = 1.0 - (self.tssfac / CRITICAL_OVER_ESTIMATE) ** 2
         if (self.tssfac / spring_step) ** 2 >= room:
@@ -105,6 +105,9 @@ class FEOptions:
         if self.max_time_s is not None and not self.max_time_s > 0.0:
             raise ModelError(f"FEOptions: max_time_s = {self.max_time_s!r} must be > 0 or None")
 
+    def spring_step(self) -> float:
+        """The contact springs' own stable step, 2 sqrt(m / k), in element estimates (-)."""
+        return 2.0 * self.penalty_tssfac / math.sqrt(self.penalty_scale)
 
 @dataclass(frozen=True)
 class EnergyLedger:

@@ -35,8 +35,7 @@ FRACTIONS_OF_PEAK = (0.5, 1.0, 1.5)
 def largest_tssfac(ratio: float, opts: ballfe.FEOptions) -> float:
     """The tssfac at which FEOptions' budget, with the elements at `ratio` (true critical
     over estimate) and the springs of opts, reaches 1 (the stability limit itself)."""
-    spring_step = 2.0 * opts.penalty_tssfac / math.sqrt(opts.penalty_scale)
-    return 1.0 / math.sqrt(1.0 / ratio**2 + 1.0 / spring_step**2)
+    return 1.0 / math.sqrt(1.0 / ratio**2 + 1.0 / opts.spring_step()**2)
 
 
 def main() -> None:
